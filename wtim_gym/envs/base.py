@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from wtim_gym.sim.simulation import SimulationError
 from wtim_gym.terramechanics import ModelOptions, Soil
 
 __all__ = ["RoverEnv", "merge_config", "load_env_config"]
@@ -158,6 +159,8 @@ class RoverEnv(gym.Env):
         self.n_drive, self.n_steer = n_drive, n_steer
         self.action_space = spaces.Box(-1.0, 1.0, (n_drive + n_steer,), np.float32)
         self._obs_dim = self._observation_size()
+        self._obs_slices = self.obs_index()
+        self._wheel_radii = np.array([ws.radius for ws in self.rover_cfg.wheels])
         self.observation_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float64)
         self.sim = None
         self._prev_action = np.zeros(n_drive + n_steer)
@@ -244,27 +247,32 @@ class RoverEnv(gym.Env):
         self._start_goal_dist = float(np.linalg.norm(self.goal - pos[:2]))
         self._last_goal_dist = self._start_goal_dist
         self._energy_prev = 0.0
-        return self._observation(), self._info({}, False)
+        with self.sim.cached_readout():
+            return self._observation(), self._info({}, False)
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"action must be finite, got {a.tolist()}")
         a = np.clip(a, -1.0, 1.0)
         self._apply_action(a)
-        from wtim_gym.sim.simulation import SimulationError
-
+        sim = self.sim
         diverged = False
         try:
-            self.sim.step(self.frame_skip)
+            sim.step(self.frame_skip)
         except SimulationError:
             diverged = True
         self._steps += 1
-        pos = np.asarray(self.sim.base_position())
-        goal_dist = float(np.linalg.norm(self.goal - pos[:2]))
-        energy = self.sim.power.propulsion_energy()
+        with sim.cached_readout():
+            return self._finish_step(a, diverged)
+
+    def _finish_step(self, a: np.ndarray, diverged: bool):
+        sim = self.sim
+        pos = sim.base_position()
+        goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
+        energy = sim.power.propulsion_energy()
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
                 "energy": energy - self._energy_prev, "diverged": diverged}
         terms, terminated = self._reward(a, step)
@@ -318,31 +326,46 @@ class RoverEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         sim = self.sim
+        obs = np.empty(self._obs_dim)
+        idx = self._obs_slices
         rpy = sim.roll_pitch_yaw()
         lin_b, ang_b = sim.body_velocity()
         R = sim.base_rotation()
-        pos = np.asarray(sim.base_position())
-        goal_b = R.T @ np.r_[self.goal - pos[:2], 0.0]
-        motor = sim.motor_readout()
-        parts = [rpy[:2], ang_b, lin_b, sim.wheel_speeds() / self._omega_max,
-                 motor["current"] / self._current_max, self._prev_action, goal_b[:2]]
+        pos = sim.base_position()
+        dx, dy = self.goal[0] - pos[0], self.goal[1] - pos[1]
+        obs[idx["roll_pitch"]] = rpy[:2]
+        obs[idx["ang_vel"]] = ang_b
+        obs[idx["lin_vel"]] = lin_b
+        obs[idx["wheel_speed"]] = sim.wheel_speeds() / self._omega_max
+        obs[idx["motor_current"]] = sim.motor_readout()["current"] / self._current_max
+        obs[idx["prev_action"]] = self._prev_action
+        g = idx["goal"].start  # the goal in the body frame: R^T (dx, dy, 0), first two rows
+        obs[g] = R[0, 0] * dx + R[1, 0] * dy
+        obs[g + 1] = R[0, 1] * dx + R[1, 1] * dy
         if self.config["observation"] == "privileged":
             w = sim.wheels_readout()
-            radii = np.array([ws.radius for ws in self.rover_cfg.wheels])
             s = sim.terrain.soil_at(pos[0], pos[1])
-            parts += [w.slip, w.sinkage / radii,
-                      np.array([s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
-                                math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0])]
-        obs = np.concatenate(parts).astype(np.float64)
-        return np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
+            obs[idx["slip"]] = w.slip
+            obs[idx["sinkage"]] = w.sinkage / self._wheel_radii
+            obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
+                                math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
+        self._extra_observation(obs)
+        if not np.isfinite(obs).all():
+            obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
+        return obs
+
+    def _extra_observation(self, obs: np.ndarray) -> None:
+        """Task hook: fill the task's own observation entries (beyond :meth:`obs_index`'s
+        common keys) in place."""
 
     # ------------------------------------------------------------------ info
     def _info(self, terms: dict[str, float], terminated: bool) -> dict[str, Any]:
         sim = self.sim
         w = sim.wheels_readout()
         pm = sim.power
-        pos = np.asarray(sim.base_position())
-        made_good = self._start_goal_dist - float(np.linalg.norm(self.goal - pos[:2]))
+        pos = sim.base_position()
+        made_good = self._start_goal_dist - math.hypot(self.goal[0] - pos[0],
+                                                       self.goal[1] - pos[1])
         dist = pm.distance
         energy = pm.propulsion_energy()
         motor = sim.motor_readout()
@@ -355,8 +378,8 @@ class RoverEnv(gym.Env):
             "hotel_energy": float(pm.hotel_energy),
             "distance": float(dist),
             "distance_made_good": float(made_good),
-            "slip": w.slip.copy(),
-            "sinkage": w.sinkage.copy(),
+            "slip": w.slip,
+            "sinkage": w.sinkage,
             "motor_current": motor["current"],
             "motor_torque": motor["torque"],
             "motor_voltage": motor["voltage"],

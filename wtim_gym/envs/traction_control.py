@@ -62,8 +62,8 @@ class TractionControlEnv(RoverEnv):
         idx["target_speed"] = slice(n, n + 1)
         return idx
 
-    def _observation(self) -> np.ndarray:
-        return np.r_[super()._observation(), self.config["target_speed"]]
+    def _extra_observation(self, obs: np.ndarray) -> None:
+        obs[self._obs_slices["target_speed"]] = self.config["target_speed"]
 
     def _make_terrain(self) -> Terrain:
         c = self.config

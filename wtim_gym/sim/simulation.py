@@ -30,10 +30,12 @@ Frames: world Σ0 (x forward at yaw 0, y left, z up). Body frame: the base's ine
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -149,8 +151,11 @@ class Simulation:
         self._driven = [int(j) for j in self.rover.driven_joints]
         self._driven_pos = [self._wheel_links.index(j) for j in self._driven]
         self._setup_motors()
+        self._lumped = self._can_lump()
         self._cmd = np.zeros(len(self._driven))
         self._readout = np.zeros((len(self._wheel_links), 16))
+        # memoized Bullet reads inside a cached_readout() block (None outside: fresh reads)
+        self._readout_cache: dict[str, Any] | None = None
         self._heightfield_dirty = False
         self.time = 0.0
         self.dug_volume = 0.0
@@ -212,6 +217,27 @@ class Simulation:
             self.p.setCollisionFilterPair(rover.body, self._terrain_body, link, -1, 0,
                                           physicsClientId=self.cid)
         return rover
+
+    def _can_lump(self) -> bool:
+        """Whether the wheels' soil forces may go on the base as one force and torque (see
+        ``Coupler.drive``'s lumped mode): a rigid chassis (no suspension, steering or geared
+        rotor links) whose every wheel is driven, hangs on a revolute joint of the base about
+        its link's y axis, and has its centre of mass on that axis."""
+        p, cid, body, rv = self.p, self.cid, self.rover.body, self.rover
+        if len(rv.passive_joints) or len(rv.steer_joints) or len(rv.rotor_joints):
+            return False
+        if sorted(self._driven) != sorted(self._wheel_links):
+            return False
+        for j in self._wheel_links:
+            info = p.getJointInfo(body, j, physicsClientId=cid)
+            if info[2] != p.JOINT_REVOLUTE or info[16] != -1:
+                return False
+            if max(abs(info[13][0]), abs(info[13][1] - 1.0), abs(info[13][2])) > 1e-9:
+                return False
+            com_local = p.getDynamicsInfo(body, j, physicsClientId=cid)[3]
+            if math.hypot(com_local[0], com_local[2]) > 1e-9:
+                return False
+        return True
 
     def _setup_belly(self) -> None:
         """Sample points on the chassis collision box (bottom grid and all corners)."""
@@ -315,8 +341,11 @@ class Simulation:
         """Advance ``n`` physics steps of ``dt`` with the current commands."""
         if self._path_z0 is None:
             self._path_z0 = self._last_base[2]
+        if self._readout_cache is not None:
+            self._readout_cache.clear()
+        step = self._physics_step_lumped if self._lumped else self._physics_step
         for _ in range(int(n)):
-            self._physics_step()
+            step()
         self._sync_power()
 
     def _sync_power(self) -> None:
@@ -339,11 +368,51 @@ class Simulation:
     def motor_readout(self) -> dict[str, np.ndarray]:
         """Last physics step's motor quantities per driven wheel: torque [N m], current [A],
         voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
-        ms = self._motor_state
-        self._coupler.motor_state(ms)
+        def read() -> np.ndarray:
+            ms = self._motor_state
+            self._coupler.motor_state(ms)
+            return ms.copy()
+
+        ms = self._cached("motor", read)
         return {"torque": ms[:, 1].copy(), "current": ms[:, 2].copy(), "voltage": ms[:, 3].copy(),
                 "power": ms[:, 4].copy(), "omega_motor": ms[:, 5].copy(),
                 "saturated": ms[:, 6] != 0.0}
+
+    def _physics_step_lumped(self) -> None:
+        """:meth:`_physics_step` for a rigid chassis: the wheels' soil forces go on the base as
+        one force and torque, their axle torques into the joint torques (``Coupler.drive``'s
+        lumped mode; the same motion with 3 Bullet calls instead of 2n + 1)."""
+        p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
+        states = p.getLinkStates(body, self._wheel_links, computeLinkVelocity=1,
+                                 computeForwardKinematics=1, physicsClientId=cid)
+        try:
+            coupler.compute(states)
+        except ValueError as exc:
+            raise SimulationError(f"soil model rejected the wheel state ({exc}); the physics "
+                                  "has diverged, reset the simulation") from None
+        base_pos, base_orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+        if self.belly_enabled and coupler.belly_near(base_pos, base_orn):
+            lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
+            coupler.belly(base_pos, base_orn, lin, ang)  # summed into drive()'s base force
+        js = p.getJointStates(body, self._driven, physicsClientId=cid)
+        try:
+            tau, force, torque = coupler.drive(js, self._cmd, self._mode, self.dt, base_pos)
+        except ValueError as exc:
+            raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the physics "
+                                  "has diverged, reset the simulation") from None
+        wf = p.WORLD_FRAME
+        p.applyExternalForce(body, -1, force, base_pos, wf, physicsClientId=cid)
+        p.applyExternalTorque(body, -1, torque, wf, physicsClientId=cid)
+        p.setJointMotorControlArray(body, self._driven, p.TORQUE_CONTROL, forces=tau,
+                                    physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+        self.dug_volume += coupler.deform(self.dt)
+        self._heightfield_dirty = True
+        last = self._last_base
+        self._path += math.hypot(base_pos[0] - last[0], base_pos[1] - last[1])
+        self._path_t += self.dt
+        self._last_base = base_pos
+        self.time += self.dt
 
     def _physics_step(self) -> None:
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
@@ -383,24 +452,49 @@ class Simulation:
         self.time += self.dt
 
     # ---------------------------------------------------------------- readout
+    def _cached(self, key: str, read: Callable[[], Any]) -> Any:
+        c = self._readout_cache
+        if c is None:
+            return read()
+        if key not in c:
+            c[key] = read()
+        return c[key]
+
+    @contextlib.contextmanager
+    def cached_readout(self) -> Iterator[None]:
+        """A block in which the readout methods read Bullet once each and reuse the value (an
+        environment step reads the pose several times). Nothing may change the rover's
+        state inside the block except :meth:`step` (which clears the memo)."""
+        self._readout_cache = {}
+        try:
+            yield
+        finally:
+            self._readout_cache = None
+
+    def _pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
+        return self._cached("pose", lambda: self.p.getBasePositionAndOrientation(
+            self.rover.body, physicsClientId=self.cid))
+
     def base_position(self) -> tuple[float, float, float]:
         """Base centre of mass in the world [m]."""
-        return self.p.getBasePositionAndOrientation(self.rover.body, physicsClientId=self.cid)[0]
+        return self._pose()[0]
 
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,) [m], quaternion (4,) x y z w) of the base's inertial frame."""
-        pos, orn = self.p.getBasePositionAndOrientation(self.rover.body, physicsClientId=self.cid)
+        pos, orn = self._pose()
         return np.array(pos), np.array(orn)
 
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """(linear (3,) [m/s], angular (3,) [rad/s]) velocity of the base, world frame."""
-        lin, ang = self.p.getBaseVelocity(self.rover.body, physicsClientId=self.cid)
+        lin, ang = self._cached("vel", lambda: self.p.getBaseVelocity(
+            self.rover.body, physicsClientId=self.cid))
         return np.array(lin), np.array(ang)
 
     def base_rotation(self) -> np.ndarray:
         """3x3 rotation matrix body -> world."""
-        orn = self.p.getBasePositionAndOrientation(self.rover.body, physicsClientId=self.cid)[1]
-        return np.array(self.p.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        R = self._cached("R", lambda: np.array(
+            self.p.getMatrixFromQuaternion(self._pose()[1])).reshape(3, 3))
+        return R.copy()
 
     def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Base linear and angular velocity in the body frame."""
@@ -409,18 +503,24 @@ class Simulation:
         return R.T @ lin, R.T @ ang
 
     def roll_pitch_yaw(self) -> np.ndarray:
-        orn = self.p.getBasePositionAndOrientation(self.rover.body, physicsClientId=self.cid)[1]
-        return np.array(self.p.getEulerFromQuaternion(orn))
+        """(roll, pitch, yaw) of the base [rad] (Bullet's x-y-z Euler angles)."""
+        return np.array(self._cached("rpy", lambda: self.p.getEulerFromQuaternion(
+            self._pose()[1])))
 
     def wheel_speeds(self) -> np.ndarray:
         """Driven wheels' joint speeds [rad/s]."""
-        js = self.p.getJointStates(self.rover.body, self._driven, physicsClientId=self.cid)
-        return np.array([s[1] for s in js])
+        w = self._cached("wheel_speeds", lambda: np.array(
+            [s[1] for s in self.p.getJointStates(self.rover.body, self._driven,
+                                                 physicsClientId=self.cid)]))
+        return w.copy()
 
     def wheels_readout(self) -> WheelReadout:
         """Soil quantities per wheel from the last physics step."""
-        r = self._readout
-        self._coupler.results(r)
+        def read() -> np.ndarray:
+            self._coupler.results(self._readout)
+            return self._readout.copy()
+
+        r = self._cached("wheels", read)
         flags = r[:, 12].astype(np.int64)
         return WheelReadout(force=r[:, 0:3].copy(), torque=r[:, 3:6].copy(), slip=r[:, 6].copy(),
                             slip_angle=r[:, 7].copy(), sinkage=r[:, 11].copy(),

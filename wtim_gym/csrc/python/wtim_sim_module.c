@@ -49,6 +49,8 @@ typedef struct {
   double* belly_area;                 /* (nb,) */
   double* belly_buf;                  /* pos, vel, force: 9 nb */
   double belly_width, belly_damping;
+  int belly_fresh;                    /* belly_buf's forces are this step's (belly() since the
+                                         last compute()): drive()'s lumped mode adds them   */
   /* motors (one per driven wheel), the model of wtim_gym.sim.motor.MotorBank in C */
   int nm;
   double* mp;                         /* (nm, MP_N) parameters, see MP_* */
@@ -325,6 +327,7 @@ static PyObject* coupler_compute(Coupler* self, PyObject* states) {
   }
   Py_DECREF(f);
   self->grid.h = (const double*)PyArray_DATA(self->heights);
+  self->belly_fresh = 0;
   st = wtim_forces_world(n, &self->grid, self->soils, self->soil_idx, self->wheels, NULL,
                          &self->opt, pos, axle, v, w, force, torque, self->res, &bad, &err);
   if (st != WTIM_OK) {
@@ -677,6 +680,7 @@ static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t 
     const wtimSoil* s = self->soils + soil_at(self, bp[0], bp[1]);
     contact = wtim_plate_forces(k, &self->grid, s, self->belly_width, self->belly_damping, pos,
                                 vel, self->belly_area, frc);
+    self->belly_fresh = contact > 0;
     if (contact < 0) {
       PyErr_SetString(PyExc_ValueError,
                       "belly: the soil under the chassis has kc/width + kphi <= 0 or n <= 0");
@@ -968,22 +972,42 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
 }
 
 PyDoc_STRVAR(drive_doc,
-             "drive(joint_states, commands, mode, dt) -> (motor torques, forces, torques)\n\n"
+             "drive(joint_states, commands, mode, dt[, com]) -> (motor torques, forces, torques)\n\n"
              "Motor torques [N m] per driven joint; forces, torques: per wheel the world-frame\n"
              "soil force [N] and torque [N m] to apply at the wheel centres: compute()'s with\n"
              "the coupled implicit step's corrections (apply these instead of compute()'s).\n"
              "joint_states: pybullet getJointStates of the driven joints; commands: (nm,)\n"
              "float64 array; mode 0 speed, 1 torque, 2 current.  Steps every motor once and\n"
-             "adds V I dt to the energy drawn / returned (see motor_state).");
+             "adds V I dt to the energy drawn / returned (see motor_state).\n\n"
+             "Lumped mode, with com = the base's centre of mass (world) [m], for a rigid chassis\n"
+             "whose every wheel hangs on a revolute joint of the base and is driven by exactly\n"
+             "one motor: returns (joint torques, base force, base torque) instead.  Each joint\n"
+             "torque is the motor's plus the soil's torque about that wheel's axle; the base\n"
+             "force and torque (about com, world) are the sum of the wheels' soil forces and\n"
+             "torques (and this step's belly forces if belly() ran since compute()).  With J the\n"
+             "Jacobians, a force F through a point of a wheel's axle has the wheel's generalised\n"
+             "force J_wheel^T F = J_base^T F (the joint column is axle x 0), and a torque T on\n"
+             "the wheel has J_base^T T on the base coordinates plus axle.T on the joint: the\n"
+             "motion is that of the per-wheel forces, with 3 Bullet calls instead of 2n+1.");
 
 static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
   PyObject *f, *out;
   PyArrayObject* cmd;
   int mode, k;
   double dt;
-  if (nargs != 4) {
-    PyErr_SetString(PyExc_TypeError, "drive(joint_states, commands, mode, dt)");
+  double com[3];
+  const int lumped = nargs == 5;
+  if (nargs != 4 && nargs != 5) {
+    PyErr_SetString(PyExc_TypeError, "drive(joint_states, commands, mode, dt[, com])");
     return NULL;
+  }
+  if (lumped) {
+    if (read_vec(args[4], com, 3) < 0) return NULL;
+    if (self->nm != self->n) {
+      PyErr_Format(PyExc_ValueError, "drive: lumped mode needs one motor per wheel (%d motors, "
+                   "%d wheels)", self->nm, self->n);
+      return NULL;
+    }
   }
   if (!self->mp) {
     PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
@@ -1048,6 +1072,50 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     PyTuple_SET_ITEM(out, k, PyFloat_FromDouble(tau));
   }
   Py_DECREF(f);
+  if (lumped) {
+    double Fb[3] = {0.0, 0.0, 0.0}, Tb[3] = {0.0, 0.0, 0.0};
+    int i;
+    for (k = 0; k < self->nm; k++) {
+      const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
+      const double* p = self->buf + 3 * wi;
+      const double* ax = self->buf + 3 * self->n + 3 * wi;
+      const double* f0 = self->buf + 12 * self->n + 3 * wi;
+      const double* t0 = self->buf + 15 * self->n + 3 * wi;
+      const double* c = self->corr + 6 * wi;
+      const double ft[3] = {f0[0] + c[0], f0[1] + c[1], f0[2] + c[2]};
+      const double tt[3] = {t0[0] + c[3], t0[1] + c[4], t0[2] + c[5]};
+      const double r[3] = {p[0] - com[0], p[1] - com[1], p[2] - com[2]};
+      const double ta = ax[0] * tt[0] + ax[1] * tt[1] + ax[2] * tt[2];
+      PyObject* jt = PyFloat_FromDouble(PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(out, k)) + ta);
+      if (!jt) {
+        Py_DECREF(out);
+        return NULL;
+      }
+      Py_SETREF(((PyTupleObject*)out)->ob_item[k], jt);
+      Fb[0] += ft[0];
+      Fb[1] += ft[1];
+      Fb[2] += ft[2];
+      Tb[0] += r[1] * ft[2] - r[2] * ft[1] + tt[0];
+      Tb[1] += r[2] * ft[0] - r[0] * ft[2] + tt[1];
+      Tb[2] += r[0] * ft[1] - r[1] * ft[0] + tt[2];
+    }
+    if (self->belly_fresh) {
+      const double* pos = self->belly_buf;
+      const double* frc = pos + 6 * self->nb;
+      for (i = 0; i < self->nb; i++) {
+        const double* pf = frc + 3 * i;
+        const double r[3] = {pos[3 * i] - com[0], pos[3 * i + 1] - com[1],
+                             pos[3 * i + 2] - com[2]};
+        Fb[0] += pf[0];
+        Fb[1] += pf[1];
+        Fb[2] += pf[2];
+        Tb[0] += r[1] * pf[2] - r[2] * pf[1];
+        Tb[1] += r[2] * pf[0] - r[0] * pf[2];
+        Tb[2] += r[0] * pf[1] - r[1] * pf[0];
+      }
+    }
+    return Py_BuildValue("(NNN)", out, tuple3(Fb), tuple3(Tb));
+  }
   {
     /* the soil-force corrections of the coupled step, per wheel (zero where none) */
     PyObject *cf = PyTuple_New(self->n), *ct = PyTuple_New(self->n);
