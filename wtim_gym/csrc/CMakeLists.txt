@@ -30,7 +30,8 @@ function(wtim_configure target)
                                              POSITION_INDEPENDENT_CODE ON C_EXTENSIONS OFF)
   if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
     # -fno-math-errno: the library never reads errno, and it lets sin/cos/sqrt inline.
-    target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno)
+    target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno
+                                             -fno-trapping-math)
   endif()
   find_library(WTIM_LIBM m)
   if(WTIM_LIBM)

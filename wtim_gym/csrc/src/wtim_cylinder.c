@@ -16,27 +16,6 @@ typedef struct lineGeom_ {
   double ctf, stf, ctfca;             /* cos/sin of tf, cos of tfca                      -       */
 } lineGeom;
 
-static double powpos(double x, double n) {
-  if (!(x > 0.0)) return 0.0;
-  if (n == 1.0) return x;
-  if (n == 0.5) return sqrt(x);
-  return exp(n * log(x));
-}
-
-/* Wong-Reece normal stress for entry tf, max-stress tm, exit tr (eq. 16, 18). */
-static double sigma_wr(double C, double n, double th, double cos_th, double th_f, double cos_f,
-                       double th_m, double th_r) {
-  double base;
-  if (th > th_f) return 0.0;
-  if (th >= th_m) {
-    base = cos_th - cos_f;
-  } else {
-    const double teq = th_f - (th - th_r) / (th_m - th_r) * (th_f - th_m);
-    base = cos(teq) - cos_f;
-  }
-  return C * powpos(base, n);
-}
-
 static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
   const wtimOptions* o = c->opt;
   double hf = c->hf0 - y * c->tan_a;
@@ -65,24 +44,96 @@ static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
   g->tmca = c->am * g->tfca;
 }
 
+/* Integration nodes are processed in chunks of this many, stage by stage over arrays (node
+ * angles, normal stress, shear displacement, shear law, sums), so that the long-latency operations
+ * of different nodes (sqrt, division, exp, log) overlap instead of forming one serial chain per
+ * node, and the loops without calls can vectorise. */
+#define LINE_CHUNK 48
+
+/* Per-line constants of the integrand. */
+typedef struct lineCtx_ {
+  double A, B, vy, wyr, wzr, wxr, inv_om, veps2;
+  double Sx, Sy, Sz, St, Syc, Sys;     /* running sums of eq. (34) components */
+} lineCtx;
+
+/* Stages 2-4 for m nodes: shear stress and the sums (eq. 15, 21-27, 34). */
+static void line_chunk(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, const double* th,
+                       const double* wq, const double* st, const double* ct, const double* sig) {
+  const wtimSoil* s = c->soil;
+  const wtimOptions* o = c->opt;
+  const double A = L->A, B = L->B, vy = L->vy, wyr = L->wyr, wzr = L->wzr, wxr = L->wxr;
+  const double inv_om = L->inv_om, veps2 = L->veps2;
+  const double ctf = g->ctf, stf = g->stf, tf = g->tf, coh = s->c, tanphi = c->tanphi;
+  double jt[LINE_CHUNK], jl[LINE_CHUNK], f[LINE_CHUNK], tt[LINE_CHUNK], tl[LINE_CHUNK];
+  int i;
+  /* shear displacements, eq. (15) with the regularised divisor */
+  for (i = 0; i < m; i++) {
+    jt[i] = (A * (ctf - ct[i]) - B * (stf - st[i]) + wyr * (tf - th[i])) * inv_om;
+    jl[i] = (vy * (tf - th[i]) + wzr * (ct[i] - ctf) + wxr * (stf - st[i])) * inv_om;
+  }
+  if (o->shear_mode != WTIM_SHEAR_ANISOTROPIC) {
+    if (o->shear_law == WTIM_LAW_WONG) {
+      for (i = 0; i < m; i++) f[i] = wtim__wong(sqrt(jt[i] * jt[i] + jl[i] * jl[i]), s->Kr, s->Kw);
+    } else {
+      const double iK = 1.0 / s->K;
+      for (i = 0; i < m; i++) f[i] = 1.0 - wtim__exp(-sqrt(jt[i] * jt[i] + jl[i] * jl[i]) * iK);
+    }
+    /* direction along the shear velocity (eq. 21, 25) */
+    for (i = 0; i < m; i++) {
+      const double vjt = -A * st[i] - B * ct[i] + wyr;
+      const double vjl = vy + wzr * st[i] + wxr * ct[i];
+      const double tau = (coh + sig[i] * tanphi) * f[i] / sqrt(vjt * vjt + vjl * vjl + veps2);
+      tt[i] = tau * vjt;
+      tl[i] = tau * vjl;
+    }
+  } else {
+    const int wong = o->shear_law == WTIM_LAW_WONG;
+    for (i = 0; i < m; i++) {
+      const double ajt = fabs(jt[i]), ajl = fabs(jl[i]);
+      const double tmax = coh + sig[i] * tanphi;
+      const double ft = wong ? wtim__wong(ajt, s->Krt, s->Kwt) : wtim__janosi(ajt, s->Kt);
+      const double fl = wong ? wtim__wong(ajl, s->Krl, s->Kwl) : wtim__janosi(ajl, s->Kl);
+      tt[i] = (jt[i] > 0.0 ? 1.0 : (jt[i] < 0.0 ? -1.0 : 0.0)) * tmax * ft;
+      tl[i] = (jl[i] > 0.0 ? 1.0 : (jl[i] < 0.0 ? -1.0 : 0.0)) * tmax * fl;
+    }
+  }
+  /* eq. (34): stress components on the wheel */
+  for (i = 0; i < m; i++) {
+    const double w = wq[i], sg = sig[i], t = tt[i], l = tl[i];
+    L->Sx += w * (-sg * st[i] + t * ct[i]);
+    L->Sz += w * (sg * ct[i] + t * st[i]);
+    L->Sy -= w * l;
+    L->St += w * t;
+    L->Syc -= w * l * ct[i];
+    L->Sys -= w * l * st[i];
+  }
+}
+
+/* C * base^n for base > 0, else 0, over m values in place. */
+static void pow_stress(double* v, int m, double C, double n) {
+  int i;
+  if (n == 1.0) {
+    for (i = 0; i < m; i++) v[i] = v[i] > 0.0 ? C * v[i] : 0.0;
+  } else {
+    for (i = 0; i < m; i++) v[i] = v[i] > 0.0 ? C * wtim__exp(n * log(v[i])) : 0.0;
+  }
+}
+
 /* Line integral over theta at lateral position y; adds weight * (integrand) into F, M. */
 static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double M[3]) {
-  const wtimSoil* s = c->soil;
   const wtimOptions* o = c->opt;
   const double r = c->r;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];
   const double wx = c->w[0], wy = c->w[1], wz = c->w[2];
   const double A = vz + wx * y, B = vx - wz * y;
   const int grousers = c->hg > 0.0;
-  const int aniso = o->shear_mode == WTIM_SHEAR_ANISOTROPIC;
-  const int wong = o->shear_law == WTIM_LAW_WONG;
-  const double inv_om = 1.0 / c->omega;
-  const double veps2 = o->v_eps * o->v_eps;
   double pts[12];
-  int np, k, p, i;
+  int np, k, p, i, m = 0;
   lineGeom g;
   wtimRule rule;
-  double Sx = 0, Sy = 0, Sz = 0, St = 0, Syc = 0, Sys = 0;
+  lineCtx L;
+  double th[LINE_CHUNK], wq[LINE_CHUNK], st[LINE_CHUNK], ct[LINE_CHUNK], sig[LINE_CHUNK],
+      sca[LINE_CHUNK];
 
   line_geometry(c, y, &g);
   if (!(g.hf > 0.0)) return;
@@ -98,78 +149,134 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
   {
     /* tangential shear rate vjt = -A sin - B cos + wy r changes sign here (direction kink). */
     double roots[2];
-    const int m = wtim__sincos_roots(A, B, wy * r, g.tr, g.tf, roots);
-    for (k = 0; k < m; k++) np = wtim__add_break(pts, np, roots[k]);
+    const int nr = wtim__sincos_roots(A, B, wy * r, g.tr, g.tf, roots);
+    for (k = 0; k < nr; k++) np = wtim__add_break(pts, np, roots[k]);
   }
   {
     /* lateral shear rate vjl = vy + wz r sin + wx r cos changes sign here */
     double roots[2];
-    const int m = wtim__sincos_roots(wz * r, wx * r, -vy, g.tr, g.tf, roots);
-    for (k = 0; k < m; k++) np = wtim__add_break(pts, np, roots[k]);
+    const int nr = wtim__sincos_roots(wz * r, wx * r, -vy, g.tr, g.tf, roots);
+    for (k = 0; k < nr; k++) np = wtim__add_break(pts, np, roots[k]);
   }
 
+  L.A = A;
+  L.B = B;
+  L.vy = vy;
+  L.wyr = wy * r;
+  L.wzr = wz * r;
+  L.wxr = wx * r;
+  L.inv_om = 1.0 / c->omega;
+  L.veps2 = o->v_eps * o->v_eps;
+  L.Sx = L.Sy = L.Sz = L.St = L.Syc = L.Sys = 0.0;
   wtim__rule(o->quadrature, o->n_theta, &rule);
-  for (k = 0; k + 1 < np; k++) {
-    const double seg0 = pts[k], seg1 = pts[k + 1];
-    const double hp = (seg1 - seg0) / (double)o->panels;
-    if (!(hp > 0.0)) continue;
-    for (p = 0; p < o->panels; p++) {
-      const double mid = seg0 + (p + 0.5) * hp, half = 0.5 * hp;
-      for (i = 0; i < rule.n; i++) {
-        const double th = mid + half * wtim__rule_x(&rule, i);
-        const double wq = half * wtim__rule_w(&rule, i);
-        const double st = sin(th), ct = cos(th);
-        double sig, tmax, tt, tl;
-        /* equivalent normal stress, eq. (33) */
-        sig = sigma_wr(c->ctip, c->n, th, ct, g.tf, g.ctf, g.tm, g.tr);
-        if (grousers) {
-          const double sca =
-              th <= g.tfca ? sigma_wr(c->cca, c->n, th, ct, g.tfca, g.ctfca, g.tmca, g.tr) : 0.0;
-          sig = c->wheel->mu * sig + (1.0 - c->wheel->mu) * sca;
+  {
+    /* theta_eq of the rear region (eq. 18) is affine in theta: teq = tf - (theta - tr) q */
+    const double q = g.tm > g.tr ? (g.tf - g.tm) / (g.tm - g.tr) : 0.0;
+    const double qca = g.tmca > g.tr ? (g.tfca - g.tmca) / (g.tmca - g.tr) : 0.0;
+    const double mu = c->wheel->mu;
+    for (k = 0; k + 1 < np; k++) {
+      const double seg0 = pts[k], seg1 = pts[k + 1];
+      const double hp = (seg1 - seg0) / (double)o->panels;
+      if (!(hp > 0.0)) continue;
+      for (p = 0; p < o->panels; p++) {
+        const double mid = seg0 + (p + 0.5) * hp, half = 0.5 * hp;
+        /* every node's sin/cos by angle addition from the piece midpoint; the piece lies on one
+         * side of each stress kink (they are breakpoints), so the branch of eq. (16/18) and of
+         * the concave region is the midpoint's */
+        const int rear = mid < g.tm, ca = grousers && g.tfca > 0.0 && mid <= g.tfca;
+        const int rear_ca = ca && mid < g.tmca;
+        double sm, cm, sq = 0.0, cq = 1.0, sqc = 0.0, cqc = 1.0;
+        double su_[WTIM_MAX_QUAD], cu_[WTIM_MAX_QUAD], sq_[WTIM_MAX_QUAD], cq_[WTIM_MAX_QUAD];
+        sm = sin(mid);
+        cm = cos(mid);
+        if (rear) {
+          const double te = g.tf - (mid - g.tr) * q;
+          sq = sin(te);
+          cq = cos(te);
         }
-        tmax = s->c + sig * c->tanphi;
-        {
-          /* shear displacements, eq. (15) with the regularised divisor */
-          const double jt = (A * (g.ctf - ct) - B * (g.stf - st) + wy * r * (g.tf - th)) * inv_om;
-          const double jl = (vy * (g.tf - th) + wz * r * (ct - g.ctf) + wx * r * (g.stf - st)) *
-                            inv_om;
-          if (!aniso) {
-            const double j = sqrt(jt * jt + jl * jl);
-            const double f = wong ? wtim__wong(j, s->Kr, s->Kw) : wtim__janosi(j, s->K);
-            const double vjt = -A * st - B * ct + wy * r;
-            const double vjl = vy + wz * r * st + wx * r * ct;
-            const double tau = tmax * f / sqrt(vjt * vjt + vjl * vjl + veps2);
-            tt = tau * vjt;
-            tl = tau * vjl;
+        if (rear_ca) {
+          const double te = g.tfca - (mid - g.tr) * qca;
+          sqc = sin(te);
+          cqc = cos(te);
+        }
+        for (i = 0; i < rule.n; i++) {
+          const double u = half * wtim__rule_x(&rule, i);
+          /* the rule is symmetric: node n-1-i mirrors node i (sin odd, cos even) */
+          const int mirror = rule.n <= WTIM_MAX_QUAD && i >= (rule.n + 1) / 2;
+          double su, cu;
+          if (mirror) {
+            su = -su_[rule.n - 1 - i];
+            cu = cu_[rule.n - 1 - i];
           } else {
-            const double ajt = fabs(jt), ajl = fabs(jl);
-            const double ft = wong ? wtim__wong(ajt, s->Krt, s->Kwt) : wtim__janosi(ajt, s->Kt);
-            const double fl = wong ? wtim__wong(ajl, s->Krl, s->Kwl) : wtim__janosi(ajl, s->Kl);
-            tt = (jt > 0.0 ? 1.0 : (jt < 0.0 ? -1.0 : 0.0)) * tmax * ft;
-            tl = (jl > 0.0 ? 1.0 : (jl < 0.0 ? -1.0 : 0.0)) * tmax * fl;
+            wtim__sincos_small(u, &su, &cu);
+            if (rule.n <= WTIM_MAX_QUAD) {
+              su_[i] = su;
+              cu_[i] = cu;
+            }
           }
-        }
-        /* eq. (34): stress components on the wheel */
-        {
-          const double fx = -sig * st + tt * ct;
-          const double fz = sig * ct + tt * st;
-          Sx += wq * fx;
-          Sz += wq * fz;
-          Sy -= wq * tl;
-          St += wq * tt;
-          Syc -= wq * tl * ct;
-          Sys -= wq * tl * st;
+          th[m] = mid + u;
+          wq[m] = half * wtim__rule_w(&rule, i);
+          st[m] = sm * cu + cm * su;
+          ct[m] = cm * cu - sm * su;
+          /* base of the normal stress, eq. (16, 18): cos(theta or theta_eq) - cos(theta_f) */
+          if (rear) {
+            double s2, c2;
+            if (mirror) {
+              s2 = -sq_[rule.n - 1 - i];
+              c2 = cq_[rule.n - 1 - i];
+            } else {
+              wtim__sincos_small(q * u, &s2, &c2);
+              if (rule.n <= WTIM_MAX_QUAD) {
+                sq_[i] = s2;
+                cq_[i] = c2;
+              }
+            }
+            sig[m] = cq * c2 + sq * s2 - g.ctf; /* cos(teq_mid - q u) - cos tf */
+          } else {
+            sig[m] = ct[m] - g.ctf;
+          }
+          if (grousers) {
+            if (!ca) {
+              sca[m] = 0.0;
+            } else if (rear_ca) {
+              double s2, c2;
+              wtim__sincos_small(qca * u, &s2, &c2);
+              sca[m] = cqc * c2 + sqc * s2 - g.ctfca;
+            } else {
+              sca[m] = ct[m] - g.ctfca;
+            }
+          }
+          if (++m == LINE_CHUNK) {
+            /* equivalent normal stress, eq. (33) */
+            pow_stress(sig, m, c->ctip, c->n);
+            if (grousers) {
+              int j;
+              pow_stress(sca, m, c->cca, c->n);
+              for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
+            }
+            line_chunk(c, &g, &L, m, th, wq, st, ct, sig);
+            m = 0;
+          }
         }
       }
     }
+    if (m > 0) {
+      pow_stress(sig, m, c->ctip, c->n);
+      if (grousers) {
+        int j;
+        pow_stress(sca, m, c->cca, c->n);
+        for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
+      }
+      line_chunk(c, &g, &L, m, th, wq, st, ct, sig);
+    }
   }
   /* eq. (35, 36): dA = r dtheta dy, point (r sin, y, -r cos) */
-  F[0] += wgt * r * Sx;
-  F[1] += wgt * r * Sy;
-  F[2] += wgt * r * Sz;
-  M[0] += wgt * (y * r * Sz + r * r * Syc);
-  M[1] += wgt * (-r * r * St);
-  M[2] += wgt * (r * r * Sys - y * r * Sx);
+  F[0] += wgt * r * L.Sx;
+  F[1] += wgt * r * L.Sy;
+  F[2] += wgt * r * L.Sz;
+  M[0] += wgt * (y * r * L.Sz + r * r * L.Syc);
+  M[1] += wgt * (-r * r * L.St);
+  M[2] += wgt * (r * r * L.Sys - y * r * L.Sx);
 }
 
 void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* th_r,

@@ -3,6 +3,8 @@
 #define WTIM_INTERNAL_H_
 
 #include <math.h>
+#include <stdint.h>
+#include <string.h>
 
 #include "wtim.h"
 
@@ -45,10 +47,58 @@ static inline int wtim__rule_nodes(int kind, int count) {
   return kind == WTIM_QUAD_GAUSS ? count : count + 1;
 }
 
+/* sin and cos of a small angle |u| <= 1.6 (the offset of an integration node from its piece's
+ * midpoint, so that a node's sin/cos follow from the midpoint's by angle addition): Taylor series
+ * to u^19 / u^20, truncation < 3e-16 at |u| = 1.6.  Larger |u| falls back to libm. */
+static inline void wtim__sincos_small(double u, double* s, double* c) {
+  double z;
+  if (!(fabs(u) <= 1.6)) {
+    *s = sin(u);
+    *c = cos(u);
+    return;
+  }
+  z = u * u;
+  *s = u * (1.0 + z * (-1.6666666666666666e-01 + z * (8.3333333333333333e-03 +
+       z * (-1.9841269841269841e-04 + z * (2.7557319223985893e-06 + z * (-2.5052108385441720e-08 +
+       z * (1.6059043836821613e-10 + z * (-7.6471637318198164e-13 + z * (2.8114572543455206e-15 +
+       z * -8.2206352466243297e-18)))))))));
+  *c = 1.0 + z * (-0.5 + z * (4.1666666666666664e-02 + z * (-1.3888888888888889e-03 +
+       z * (2.4801587301587302e-05 + z * (-2.7557319223985888e-07 + z * (2.0876756987868100e-09 +
+       z * (-1.1470745597729725e-11 + z * (4.7794773323873853e-14 + z * (-1.5619206968586225e-16 +
+       z * 4.1103176233121648e-19)))))))));
+}
+
+/* exp(x) to about 2 ulp (5e-16 relative measured over [-708, 709]): x = k ln2 + t, |t| <= ln2/2,
+ * degree-12 Taylor polynomial of exp(t) (truncation < 1.7e-16), times 2^k built in the exponent
+ * bits.  Plain IEEE arithmetic without tables or calls, so that loops over integration nodes can
+ * pipeline and vectorise it.  x is clamped to [-708, 709] (exp(-inf) gives 3e-308, not 0); NaN
+ * propagates. */
+static inline double wtim__exp(double x) {
+  const double shift = 6755399441055744.0; /* 1.5 * 2^52: adding it rounds to an integer */
+  const double ln2hi = 6.93147180369123816490e-01, ln2lo = 1.90821492927058770002e-10;
+  double t, k, r, r2, r4, p, sc;
+  uint64_t bits;
+  x = x < -708.0 ? -708.0 : x;
+  x = x > 709.0 ? 709.0 : x;
+  t = x * 1.4426950408889634 + shift;
+  k = t - shift;
+  r = (x - k * ln2hi) - k * ln2lo;
+  r2 = r * r;
+  r4 = r2 * r2;
+  p = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) +
+      r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)) +
+      r4 * ((1.0 / 40320.0 + r * (1.0 / 362880.0)) +
+      r2 * ((1.0 / 3628800.0 + r * (1.0 / 39916800.0)) + r2 * (1.0 / 479001600.0)))));
+  memcpy(&bits, &t, sizeof bits);
+  bits = (bits - UINT64_C(0x4338000000000000) + 1023u) << 52;
+  memcpy(&sc, &bits, sizeof sc);
+  return p * sc;
+}
+
 /* Shear stress-displacement law value tau/tau_max for displacement magnitude j >= 0. */
-static inline double wtim__janosi(double j, double K) { return 1.0 - exp(-j / K); }
+static inline double wtim__janosi(double j, double K) { return 1.0 - wtim__exp(-j / K); }
 static inline double wtim__wong(double j, double Kr, double Kw) {
-  const double e = exp(-j / Kw);
+  const double e = wtim__exp(-j / Kw);
   return Kr * (1.0 - e) * (1.0 + (1.0 / (Kr * (1.0 - exp(-1.0))) - 1.0) * e * exp(1.0));
 }
 
