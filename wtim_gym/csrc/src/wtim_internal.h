@@ -136,8 +136,22 @@ void wtim__sidewalls(wtimCtx* ctx, double F[3], double M[3]);
 /* Roots in (lo, hi) of a sin(t) + b cos(t) = c; returns how many (0..2), sorted. */
 int wtim__sincos_roots(double a, double b, double c, double lo, double hi, double out[2]);
 
-/* Sorted insertion of breakpoints into a segment list: pts[0] = lo ... pts[n-1] = hi. */
-int wtim__add_break(double* pts, int n, double x);
+/* Sorted insertion of breakpoints into a segment list: pts[0] = lo ... pts[n-1] = hi.  Points
+ * outside (lo, hi) or within 1e-12 (relative) of an existing one are ignored; returns the new
+ * count.  Inline: it runs several times per y line and per side-face theta node. */
+static inline int wtim__add_break(double* pts, int n, double x) {
+  int i, k;
+  if (!(x > pts[0] && x < pts[n - 1])) return n;
+  for (i = 0; i < n; i++)
+    if (fabs(pts[i] - x) <= 1e-12 * (1.0 + fabs(x))) return n;
+  k = n;
+  while (k > 0 && pts[k - 1] > x) {
+    pts[k] = pts[k - 1];
+    k--;
+  }
+  pts[k] = x;
+  return n + 1;
+}
 
 /* Error helper: formats into err (if not NULL) and returns status. */
 wtimStatus wtim__fail(wtimError* err, wtimStatus st, const char* fmt, ...);

@@ -258,20 +258,6 @@ void wtim__rule(int kind, int n, wtimRule* q) {
   }
 }
 
-int wtim__add_break(double* pts, int n, double x) {
-  int i, k;
-  if (!(x > pts[0] && x < pts[n - 1])) return n;
-  for (i = 0; i < n; i++)
-    if (fabs(pts[i] - x) <= 1e-12 * (1.0 + fabs(x))) return n;
-  k = n;
-  while (k > 0 && pts[k - 1] > x) {
-    pts[k] = pts[k - 1];
-    k--;
-  }
-  pts[k] = x;
-  return n + 1;
-}
-
 int wtim__sincos_roots(double a, double b, double c, double lo, double hi, double out[2]) {
   /* a sin t + b cos t = R sin(t + p), R = hypot(a, b), p = atan2(b, a). */
   const double R = hypot(a, b);

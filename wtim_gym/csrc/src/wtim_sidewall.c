@@ -15,51 +15,84 @@
  * continuous through vy = 0 and scale with slip angle, not with speed. */
 #include "wtim_internal.h"
 
-/* Integrand at (theta, rs) on the face ys; adds weight wq times the force and torque. */
-static void face_point(wtimCtx* c, double ys, double hf, double th, double st, double ct,
-                       double rs, double wq, double fac, double F[3], double M[3]) {
+/* Face points are gathered in chunks of this many (only where the face compresses soil) and
+ * processed stage by stage over arrays, so that the sqrt / acos / exp / division of different points
+ * overlap and the call-free loops vectorise. */
+#define FACE_CHUNK 48
+
+typedef struct faceChunk_ {
+  int m;
+  double st[FACE_CHUNK], ct[FACE_CHUNK], th[FACE_CHUNK], rs[FACE_CHUNK], wq[FACE_CHUNK],
+      fac[FACE_CHUNK];
+} faceChunk;
+
+/* The integrand at the chunk's points on the face ys (sinkage hf there); adds weight wq times
+ * the force and torque. */
+static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[3], double M[3]) {
   const wtimSoil* s = c->soil;
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];
   const double wx = c->w[0], wy = c->w[1], wz = c->w[2];
   const double A = vz + wx * ys, B = vx - wz * ys;
-  const double vcomp = sg * (vy + wz * rs * st + wx * rs * ct);
-  const double inv_om = 1.0 / c->omega;
-  const double kp = c->kp;
-  double te, cte, ste, jc, ramp, depth, sig, vjt, vjr, jt, jr, j, f, vn, tau, dF[3];
-  const double px = rs * st, pz = -rs * ct;
-  if (!(vcomp > 0.0)) return;
-  cte = wtim__clamp((r - hf) / rs, -1.0, 1.0); /* this radius's entry angle te */
-  ste = sqrt(1.0 - cte * cte);
-  te = acos(cte);
-  /* compression displacement since entry, positive into the soil */
-  jc = sg * (vy * (te - th) + wz * rs * (ct - cte) + wx * rs * (ste - st)) * inv_om;
-  ramp = jc > 0.0 ? wtim__janosi(jc, s->K) : 0.0;
-  depth = rs * ct + hf - r; /* eq. (39) */
-  if (!(depth > 0.0)) depth = 0.0;
-  sig = ramp * fac * (2.0 * s->c * kp + s->gamma * (c->up_z > 0.0 ? c->up_z : 0.0) * kp * kp * depth);
-  if (!(sig > 0.0)) return;
-  /* in-plane shear: tangential and radial rates and displacements */
-  vjt = -A * st - B * ct + wy * rs;
-  vjr = B * st - A * ct;
-  jt = (A * (cte - ct) - B * (ste - st) + wy * rs * (te - th)) * inv_om;
-  jr = (B * (ct - cte) - A * (ste - st)) * inv_om;
-  j = sqrt(jt * jt + jr * jr);
-  f = c->opt->shear_law == WTIM_LAW_WONG ? wtim__wong(j, s->Kr, s->Kw) : wtim__janosi(j, s->K);
-  vn = sqrt(vjt * vjt + vjr * vjr + c->opt->v_eps * c->opt->v_eps);
-  tau = sig * c->tanphi * f / vn; /* eq. (41) */
-  /* force on the wheel: the pressure pushes the face back (-sg y); shear opposes the sliding
-   * along e_t' = (-cos, 0, -sin) and e_r = (sin, 0, -cos) */
-  dF[0] = -tau * (-vjt * ct + vjr * st);
-  dF[1] = -sg * sig;
-  dF[2] = -tau * (-vjt * st - vjr * ct);
-  F[0] += wq * dF[0];
-  F[1] += wq * dF[1];
-  F[2] += wq * dF[2];
-  M[0] += wq * (ys * dF[2] - pz * dF[1]);
-  M[1] += wq * (pz * dF[0] - px * dF[2]);
-  M[2] += wq * (px * dF[1] - ys * dF[0]);
-  c->flags |= WTIM_FLAG_SIDEWALL;
+  const double inv_om = 1.0 / c->omega, iK = 1.0 / s->K, d = r - hf;
+  const double kp = c->kp, veps2 = c->opt->v_eps * c->opt->v_eps;
+  const double p0 = 2.0 * s->c * kp, p1 = s->gamma * (c->up_z > 0.0 ? c->up_z : 0.0) * kp * kp;
+  const int m = P->m;
+  double te[FACE_CHUNK], cte[FACE_CHUNK], ste[FACE_CHUNK], sig[FACE_CHUNK], f[FACE_CHUNK],
+      jt[FACE_CHUNK], jr[FACE_CHUNK];
+  double Fx = F[0], Fy = F[1], Fz = F[2], Mx = M[0], My = M[1], Mz = M[2];
+  int i, any = 0;
+  for (i = 0; i < m; i++) {
+    cte[i] = wtim__clamp(d / P->rs[i], -1.0, 1.0); /* this radius's entry angle te */
+    ste[i] = sqrt(1.0 - cte[i] * cte[i]);
+  }
+  for (i = 0; i < m; i++) te[i] = acos(cte[i]);
+  for (i = 0; i < m; i++) {
+    const double th = P->th[i], st = P->st[i], ct = P->ct[i], rs = P->rs[i];
+    /* compression displacement since entry, positive into the soil; mobilised pressure */
+    const double jc = sg * (vy * (te[i] - th) + wz * rs * (ct - cte[i]) + wx * rs * (ste[i] - st)) *
+                      inv_om;
+    const double ramp = jc > 0.0 ? 1.0 - wtim__exp(-jc * iK) : 0.0;
+    double depth = rs * ct + hf - r; /* eq. (39) */
+    depth = depth > 0.0 ? depth : 0.0;
+    sig[i] = ramp * P->fac[i] * (p0 + p1 * depth);
+    /* in-plane shear displacements: tangential and radial */
+    jt[i] = (A * (cte[i] - ct) - B * (ste[i] - st) + wy * rs * (te[i] - th)) * inv_om;
+    jr[i] = (B * (ct - cte[i]) - A * (ste[i] - st)) * inv_om;
+  }
+  if (c->opt->shear_law == WTIM_LAW_WONG) {
+    for (i = 0; i < m; i++) f[i] = wtim__wong(sqrt(jt[i] * jt[i] + jr[i] * jr[i]), s->Kr, s->Kw);
+  } else {
+    for (i = 0; i < m; i++) f[i] = 1.0 - wtim__exp(-sqrt(jt[i] * jt[i] + jr[i] * jr[i]) * iK);
+  }
+  for (i = 0; i < m; i++) {
+    const double st = P->st[i], ct = P->ct[i], rs = P->rs[i], w = P->wq[i];
+    const double px = rs * st, pz = -rs * ct;
+    const double vjt = -A * st - B * ct + wy * rs, vjr = B * st - A * ct;
+    const double tau = sig[i] * c->tanphi * f[i] / sqrt(vjt * vjt + vjr * vjr + veps2); /* (41) */
+    double dF0, dF1, dF2;
+    if (!(sig[i] > 0.0)) continue;
+    any = 1;
+    /* force on the wheel: the pressure pushes the face back (-sg y); shear opposes the sliding
+     * along e_t' = (-cos, 0, -sin) and e_r = (sin, 0, -cos) */
+    dF0 = -tau * (-vjt * ct + vjr * st);
+    dF1 = -sg * sig[i];
+    dF2 = -tau * (-vjt * st - vjr * ct);
+    Fx += w * dF0;
+    Fy += w * dF1;
+    Fz += w * dF2;
+    Mx += w * (ys * dF2 - pz * dF1);
+    My += w * (pz * dF0 - px * dF2);
+    Mz += w * (px * dF1 - ys * dF0);
+  }
+  F[0] = Fx;
+  F[1] = Fy;
+  F[2] = Fz;
+  M[0] = Mx;
+  M[1] = My;
+  M[2] = Mz;
+  if (any) c->flags |= WTIM_FLAG_SIDEWALL;
+  P->m = 0;
 }
 
 /* The face region (42) integrated as theta outer, rs inner: for each theta, rs runs from the
@@ -73,6 +106,7 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   double hf = c->hf0 - ys * c->tan_a, tmax, pts[12], ic_rs;
   int np = 2, k, i, q, p;
   wtimRule rr, rt;
+  faceChunk P;
 
   if (hf > c->hf_max) hf = c->hf_max;
   if (!(hf > 0.0)) return;
@@ -116,17 +150,24 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   }
   wtim__rule(WTIM_QUAD_GAUSS, o->n_rs, &rr);
   wtim__rule(o->quadrature, o->n_theta, &rt);
+  P.m = 0;
   for (q = 0; q + 1 < np; q++) {
     const double hp = (pts[q + 1] - pts[q]) / (double)o->panels;
     if (!(hp > 0.0)) continue;
     for (p = 0; p < o->panels; p++) {
       const double mid = pts[q] + (p + 0.5) * hp, half = 0.5 * hp;
+      const double sm = sin(mid), cm = cos(mid);
       for (i = 0; i < rt.n; i++) {
-        const double th = mid + half * wtim__rule_x(&rt, i);
+        const double u = half * wtim__rule_x(&rt, i);
+        const double th = mid + u;
         const double wth = half * wtim__rule_w(&rt, i);
-        const double ct = cos(th), st = sin(th);
+        double su, cu, ct, st;
         double rb[5];
         int nb = 2, b, a;
+        /* sin/cos by angle addition from the piece midpoint */
+        wtim__sincos_small(u, &su, &cu);
+        st = sm * cu + cm * su;
+        ct = cm * cu - sm * su;
         rb[0] = (r - hf) / ct;
         rb[1] = r;
         if (!(rb[1] > rb[0])) continue;
@@ -142,13 +183,21 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
           if (!(rhalf > 0.0) || fac == 0.0) continue;
           for (a = 0; a < rr.n; a++) {
             const double rs = rmid + rhalf * rr.gx[a];
-            /* dA = rs dtheta drs */
-            face_point(c, ys, hf, th, st, ct, rs, wth * rhalf * rr.gw[a] * rs, fac, F, M);
+            /* only where the face moves into the soil (eq. 37) */
+            if (!(sg * (vy + wz * rs * st + wx * rs * ct) > 0.0)) continue;
+            P.st[P.m] = st;
+            P.ct[P.m] = ct;
+            P.th[P.m] = th;
+            P.rs[P.m] = rs;
+            P.wq[P.m] = wth * rhalf * rr.gw[a] * rs; /* dA = rs dtheta drs */
+            P.fac[P.m] = fac;
+            if (++P.m == FACE_CHUNK) face_chunk(c, ys, hf, &P, F, M);
           }
         }
       }
     }
   }
+  if (P.m > 0) face_chunk(c, ys, hf, &P, F, M);
 }
 
 void wtim__sidewalls(wtimCtx* c, double F[3], double M[3]) {
