@@ -26,7 +26,10 @@ Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward co
 ``heuristic:<name>`` (a controller of :mod:`agents.heuristics`), or a path to an SB3 model
 ``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
 ``best_vecnormalize.pkl`` for ``best_model.zip``, or ``vecnormalize.pkl``; or
-``--vecnormalize``). A label may be given as ``label=spec``. Every policy exposes
+``--vecnormalize``). A model trained on a residual (``env_wrapper:
+agents.residual.ResidualActionWrapper`` in the training config: its ``config.json`` or
+``<stem>_config.json`` beside it) is run as :class:`agents.residual.ResidualPolicy` on the plain
+environment. A label may be given as ``label=spec``. Every policy exposes
 ``act(obs, info) -> action`` and ``reset()``.
 
 Metrics per episode (JSON keys): ``success``, ``return``, ``steps``, ``time`` [s] (simulated),
@@ -176,6 +179,27 @@ class SB3Policy:
         return action
 
 
+def training_config(model_path: str | Path) -> dict[str, Any] | None:
+    """The ``config.json`` that ``agents.train`` wrote beside a model (``<stem>_config.json``
+    or ``config.json`` in its folder), or None."""
+    path = Path(model_path)
+    for c in (path.with_name(path.stem + "_config.json"), path.with_name("config.json")):
+        if c.is_file():
+            return json.loads(c.read_text())
+    return None
+
+
+def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
+    """``policy`` as the environment's policy: a model trained with a residual wrapper (its
+    training config says so) becomes an :class:`agents.residual.ResidualPolicy`."""
+    from agents.residual import ResidualPolicy, residual_spec
+
+    cfg = training_config(model_path)
+    wrapper = ((cfg or {}).get("hyperparams") or {}).get("env_wrapper")
+    spec = residual_spec(wrapper) if wrapper is not None else None
+    return policy if spec is None else ResidualPolicy(policy, env, **spec)
+
+
 def _heuristic(name: str, env):
     try:
         from agents import heuristics
@@ -204,7 +228,8 @@ def make_policy(spec: str, env, seed: int = 0):
     if spec.startswith("heuristic:"):
         return _heuristic(spec.split(":", 1)[1], env)
     if spec.endswith(".zip") or Path(spec).suffix == ".zip" or Path(spec + ".zip").is_file():
-        return SB3Policy.load(spec if spec.endswith(".zip") else spec + ".zip")
+        path = Path(spec if spec.endswith(".zip") else spec + ".zip")
+        return wrap_trained(SB3Policy.load(path), path, env)
     raise ValueError(f"unknown policy spec {spec!r}: random, open_loop, heuristic:<name> or a "
                      "model .zip")
 
@@ -621,7 +646,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if not args.quiet:
             print(f"{label}:", file=sys.stderr)
         if s.endswith(".zip"):
-            pol = SB3Policy.load(s, args.vecnormalize, deterministic=not args.stochastic)
+            pol = wrap_trained(SB3Policy.load(s, args.vecnormalize,
+                                              deterministic=not args.stochastic), s, env)
         else:
             pol = make_policy(s, env, seed=args.seed)
         results[label] = evaluate_policy(env, pol, seeds, progress=not args.quiet)

@@ -2,7 +2,7 @@
 
 Run:  python benchmarks/bench_envs.py [--quick] [--steps 600] [--repeats 3] [--env Traction]
 
-For each registered environment, with its default settings (Husky, 10 Hz, physics_dt 5 ms) and
+For each registered environment, with its default settings (Husky, 20 Hz, physics_dt 5 ms) and
 uniformly random actions:
 
 * **single**: one ``gym.make`` env (with its registered wrappers), ``env.step`` timed;

@@ -3,7 +3,7 @@ Gymnasium's and stable-baselines3's checkers, the step/reset/info contract, seed
 and a physical sanity check per task.
 
 Vector envs, pickling and SB3's SubprocVecEnv are in ``test_envs_vector.py``. Everything here
-runs short episodes (tens of steps at the default 10 Hz); the whole env test set stays well under
+runs short episodes (tens of steps at the default 20 Hz); the whole env test set stays well under
 three minutes on two cores.
 """
 

@@ -7,7 +7,7 @@ env_id: wtim_gym/SinkageEscape-v0
 description: Escape from a loose-soil trench trap (Husky by default); the defaults of SinkageEscapeEnv.
 rover: husky
 control: speed
-control_rate: 10.0
+control_rate: 20.0
 physics_dt: 0.005
 observation: proprioceptive
 domain_randomization: false

@@ -7,7 +7,7 @@ env_id: wtim_gym/SlopeTraversal-v0
 description: Reach a goal up a soft-soil slope with the least energy; the defaults of SlopeTraversalEnv.
 rover: husky
 control: speed
-control_rate: 10.0
+control_rate: 20.0
 physics_dt: 0.005
 observation: proprioceptive
 domain_randomization: false

@@ -7,7 +7,7 @@ env_id: wtim_gym/TractionControl-v0
 description: Hold a target speed over strips of changing soils (torque control); the defaults of TractionControlEnv.
 rover: husky
 control: torque
-control_rate: 10.0
+control_rate: 20.0
 physics_dt: 0.005
 observation: proprioceptive
 domain_randomization: false

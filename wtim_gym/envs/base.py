@@ -93,7 +93,7 @@ class RoverEnv(gym.Env):
     rover                 ``"husky"``             ``husky``, ``mer`` or ``ugv8`` (configs/rovers)
     control               ``"speed"``             ``speed``: action → wheel speed commands (PI);
                                                   ``torque``: action → wheel torque commands
-    control_rate          10.0                    agent decisions per simulated second [Hz]
+    control_rate          20.0                    agent decisions per simulated second [Hz]
     physics_dt            0.005                   physics step [s] (frame skip 1/(rate·dt))
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
     domain_randomization  False                   randomise the soils per episode
@@ -116,7 +116,7 @@ class RoverEnv(gym.Env):
     rover has made good > 1 µm; at the last step they are the episode's totals).
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
 
     # ------------------------------------------------------------------ configuration
     @classmethod
@@ -124,7 +124,7 @@ class RoverEnv(gym.Env):
         return {
             "rover": "husky",
             "control": "speed",
-            "control_rate": 10.0,
+            "control_rate": 20.0,
             "physics_dt": 0.005,
             "observation": "proprioceptive",
             "domain_randomization": False,

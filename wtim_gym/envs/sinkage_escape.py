@@ -48,7 +48,7 @@ class SinkageEscapeEnv(RoverEnv):
     * ``tip``: ``−w_tip`` when the rover tips over (roll or pitch beyond ``tip_angle``).
 
     **Termination**: success, tipped over, or the physics diverged (reported as a tip).
-    **Truncation**: ``max_episode_steps = 600`` (60 s at 10 Hz) in the registration.
+    **Truncation**: ``max_episode_steps = 600`` (30 s at the default 20 Hz) in the registration.
 
     **Task config keys** (besides :class:`~wtim_gym.envs.base.RoverEnv`'s):
     ``firm_soil`` (``"wong_lete_sand"``), ``trap_soil`` (``"lunar_nominal"``: loose regolith,

@@ -43,7 +43,7 @@ class SlopeTraversalEnv(RoverEnv):
     numerator, so an episode's energy term is −CoT × distance; ``success`` = ``+w_success``;
     ``fail`` = ``−w_fail`` on a failure.
 
-    **Truncation**: ``max_episode_steps = 600`` (60 s at 10 Hz) in the registration.
+    **Truncation**: ``max_episode_steps = 600`` (30 s at the default 20 Hz) in the registration.
 
     **Task config keys**: ``soil`` (``"wong_lete_sand"``), ``slope_deg`` (None: random),
     ``slope_range_deg`` ([3, 7]), ``soil_n1`` (1.0; None: the soil's own), ``start_distance``

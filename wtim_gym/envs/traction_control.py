@@ -22,15 +22,17 @@ class TractionControlEnv(RoverEnv):
     ``control="torque"``), with the least slip and energy: the classic traction-control problem.
 
     **Success**: the base reaches the end of the course (``course_length`` m).
-    **Termination**: success, or tipping over. **Truncation**: ``max_episode_steps = 400``.
+    **Termination**: success, or tipping over. **Truncation**: ``max_episode_steps = 1000``
+    (50 s at the default 20 Hz; the course takes 40 s at the target speed).
 
     **Action**: per driven wheel a torque ``a · τ_max`` [N m] (or a speed with
     ``control="speed"``). **Observation**: as the other tasks, plus the target speed [m/s] (1).
 
     **Reward** (each term in ``info["reward_<term>"]``):
-    ``speed`` = ``−w_speed · (v_x − v_target)²`` [(m/s)²] (body-frame forward speed);
-    ``slip`` = ``−w_slip ·`` mean over wheels of slip²; ``energy`` = ``−w_energy ·`` energy this
-    step / (m g · 1 m); ``success`` = ``+w_success``; ``tip`` = ``−w_tip``.
+    ``speed`` = ``−w_speed · (v_x − v_target)² · Δt`` [(m/s)² s] (body-frame forward speed,
+    Δt = 1/control_rate the control period, so the return does not depend on the rate);
+    ``slip`` = ``−w_slip ·`` mean over wheels of slip² ``· Δt``; ``energy`` = ``−w_energy ·``
+    energy this step / (m g · 1 m); ``success`` = ``+w_success``; ``tip`` = ``−w_tip``.
 
     **Task config keys**: ``soils`` (["wong_lete_sand", "wong_dry_sand", "paper_table3_fjs1",
     "lunar_nominal"]), ``strip_length`` (4.0 m), ``course_length`` (24.0 m), ``target_speed``
@@ -103,8 +105,8 @@ class TractionControlEnv(RoverEnv):
         self._success = sim.base_position()[0] >= self.goal[0] and not tipped
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
-            "speed": -w["w_speed"] * (vx - c["target_speed"]) ** 2,
-            "slip": -w["w_slip"] * float(np.mean(slip ** 2)),
+            "speed": -w["w_speed"] * (vx - c["target_speed"]) ** 2 / c["control_rate"],
+            "slip": -w["w_slip"] * float(np.mean(slip ** 2)) / c["control_rate"],
             "energy": -w["w_energy"] * step["energy"] / mg,
             "success": w["w_success"] if self._success else 0.0,
             "tip": -w["w_tip"] if tipped else 0.0,

@@ -386,7 +386,7 @@ class Simulation:
         states = p.getLinkStates(body, self._wheel_links, computeLinkVelocity=1,
                                  computeForwardKinematics=1, physicsClientId=cid)
         try:
-            coupler.compute(states)
+            coupler.compute(states, False)
         except ValueError as exc:
             raise SimulationError(f"soil model rejected the wheel state ({exc}); the physics "
                                   "has diverged, reset the simulation") from None

@@ -286,10 +286,18 @@ PyDoc_STRVAR(compute_doc,
              "computeLinkVelocity=1, computeForwardKinematics=1), one entry per wheel in the\n"
              "order of the wheels given at construction.  The wheel axle is the link's y axis.\n"
              "Returns tuples of 3-tuples (world frame): wheel centres [m], soil forces [N] and\n"
-             "torques about the centres [N m], ready for applyExternalForce/Torque.");
+             "torques about the centres [N m], ready for applyExternalForce/Torque; with\n"
+             "want_tuples false (drive()'s lumped mode uses the stored values) returns None.");
 
-static PyObject* coupler_compute(Coupler* self, PyObject* states) {
-  PyObject* f = PySequence_Fast(states, "link_states must be a sequence");
+static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  PyObject* f;
+  int want = 1;
+  if (nargs != 1 && nargs != 2) {
+    PyErr_SetString(PyExc_TypeError, "compute(link_states[, want_tuples])");
+    return NULL;
+  }
+  if (nargs == 2 && (want = PyObject_IsTrue(args[1])) < 0) return NULL;
+  f = PySequence_Fast(args[0], "link_states must be a sequence");
   const int n = self->n;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n,
          *force = w + 3 * n, *torque = force + 3 * n;
@@ -387,6 +395,7 @@ static PyObject* coupler_compute(Coupler* self, PyObject* states) {
     if (self->planar_ok[i])
       X[3] = force[3 * i] * X[0] + force[3 * i + 1] * X[1] + force[3 * i + 2] * X[2];
   }
+  if (!want) Py_RETURN_NONE;
   P = PyTuple_New(n);
   F = PyTuple_New(n);
   T = PyTuple_New(n);
@@ -1205,7 +1214,7 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
 
 static PyMethodDef coupler_methods[] = {
-    {"compute", (PyCFunction)coupler_compute, METH_O, compute_doc},
+    {"compute", (PyCFunction)(void (*)(void))coupler_compute, METH_FASTCALL, compute_doc},
     {"deform", (PyCFunction)coupler_deform, METH_O, deform_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
     {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
