@@ -14,12 +14,13 @@ The ugv8 cases failed until the coupled implicit step of spin and travel (Couple
 rest its wheels fell into a period-2 spin chatter (slip ±1, Fx ±190–290 N per wheel every step)
 and carried their load at a 15–60 % larger sinkage.
 
-Known failures (xfail):
-* husky at dt = 1/200 on wong_dry_sand and at dt = 1/400 on paper_table3_fjs1: a period-2 vertical
-  chatter (Fz alternating by 25–57 %) from the regularised shear acting on vertical velocity
-  (an effective damper ~4e3 N s/m per wheel, beyond the explicit limit 2 m/dt); stable at
-  dt = 1/400 (dry sand) and 1/600 (FJS-1). Simulation does not warn about it.
-* MER (rocker-bogie): unstable at rest.
+Husky at dt = 1/200 on wong_dry_sand and lunar_nominal and at 1/400 on paper_table3_fjs1 rang
+in a period-2 vertical chatter (Fz alternating by 25–57 %: the regularised rim shear acts on the
+vertical velocity as a damper of ~4e3 N s/m per wheel, beyond the explicit limit 2 m/dt) until
+the coupler's backward-Euler step along the ground normal (Coupler.drive, normal_step): 0.0 %
+now, at the environments' dt = 5 ms included.
+
+Known failure (xfail): MER (rocker-bogie), unstable at rest.
 """
 
 from __future__ import annotations
@@ -31,8 +32,6 @@ from wtim_gym.sim.simulation import Simulation
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import steady_state
 
-VERTICAL_CHATTER = ("bug reported to the lead: period-2 vertical chatter of the regularised rim "
-                    "shear at this dt (Fz alternates by 25-57 % per step); no stability warning")
 MER_UNSTABLE = ("MER is unstable at rest (creeps, slip ±1): the rocker-bogie modes are not "
                 "yet implicit")
 
@@ -42,14 +41,16 @@ CASES = [
     pytest.param("husky", "paper_table6_clay", 1 / 400, id="husky-clay-400"),
     pytest.param("husky", "paper_table6_clay", 1 / 200, id="husky-clay-200"),
     pytest.param("husky", "wong_dry_sand", 1 / 400, id="husky-drysand-400"),
-    pytest.param("husky", "wong_dry_sand", 1 / 200, id="husky-drysand-200",
-                 marks=pytest.mark.xfail(strict=False, reason=VERTICAL_CHATTER)),
-    pytest.param("husky", "paper_table3_fjs1", 1 / 400, id="husky-fjs1-400",
-                 marks=pytest.mark.xfail(strict=False, reason=VERTICAL_CHATTER)),
+    pytest.param("husky", "wong_dry_sand", 1 / 200, id="husky-drysand-200"),
+    pytest.param("husky", "lunar_nominal", 1 / 200, id="husky-lunar-200"),
+    pytest.param("husky", "paper_table3_fjs1", 1 / 200, id="husky-fjs1-200"),
+    pytest.param("husky", "paper_table3_fjs1", 1 / 400, id="husky-fjs1-400"),
     pytest.param("husky", "paper_table3_fjs1", 1 / 600, id="husky-fjs1-600"),
     pytest.param("ugv8", "wong_lete_sand", 1 / 400, id="ugv8-lete-400"),
     pytest.param("ugv8", "paper_table6_clay", 1 / 400, id="ugv8-clay-400"),
     pytest.param("ugv8", "wong_dry_sand", 1 / 400, id="ugv8-drysand-400"),
+    pytest.param("ugv8", "wong_dry_sand", 1 / 200, id="ugv8-drysand-200"),
+    pytest.param("ugv8", "lunar_nominal", 1 / 200, id="ugv8-lunar-200"),
     pytest.param("mer", "wong_lete_sand", 1 / 400, id="mer-lete-400",
                  marks=pytest.mark.xfail(strict=False, reason=MER_UNSTABLE)),
 ]

@@ -37,6 +37,8 @@ typedef struct {
   double* tr;                         /* (n, 4) translation: mass share [kg], last v.x2 [m/s],
                                          last applied force.x2 [N], valid flag               */
   double* corr;                       /* (n, 6) world force and torque corrections [N, N m]   */
+  double* trn;                        /* (n, 3) along the ground normal: last v.N [m/s], last
+                                         applied force.N [N], valid flag (vertical step)     */
   double* anchor;                     /* (n, 3) where each wheel last stamped its rut, valid  */
   double* scratch;                    /* (n, 12 + ...) per-deform sub-arrays                   */
   wtimResult* res_sub;                /* (n,) results of the wheels stamping this step        */
@@ -78,6 +80,7 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->nrm);
   PyMem_Free(self->tr);
   PyMem_Free(self->corr);
+  PyMem_Free(self->trn);
   PyMem_Free(self->anchor);
   PyMem_Free(self->scratch);
   PyMem_Free(self->res_sub);
@@ -218,6 +221,7 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   self->nrm = PyMem_Calloc((size_t)self->n * 3, sizeof(double));
   self->tr = PyMem_Calloc((size_t)self->n * 4, sizeof(double));
   self->corr = PyMem_Calloc((size_t)self->n * 6, sizeof(double));
+  self->trn = PyMem_Calloc((size_t)self->n * 3, sizeof(double));
   self->anchor = PyMem_Calloc((size_t)self->n * 3, sizeof(double));
   self->scratch = PyMem_Calloc((size_t)self->n * 12, sizeof(double));
   self->res_sub = PyMem_Calloc((size_t)self->n, sizeof(wtimResult));
@@ -225,7 +229,7 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   self->damp_ref = PyMem_Calloc((size_t)self->n, sizeof(double));
   if (!self->buf || !self->soil_idx || !self->res || !self->damping || !self->damp_ref ||
       !self->planar || !self->planar_ok || !self->x2w || !self->nrm || !self->tr ||
-      !self->corr ||
+      !self->corr || !self->trn ||
       !self->anchor || !self->scratch || !self->res_sub || !self->idx_sub) {
     PyErr_NoMemory();
     return -1;
@@ -486,6 +490,7 @@ static PyObject* coupler_set_translation(Coupler* self, PyObject* arg) {
   for (i = 0; i < self->n; i++) {
     self->tr[4 * i] = ((double*)PyArray_DATA(M))[i];
     self->tr[4 * i + 3] = 0.0;
+    self->trn[3 * i + 2] = 0.0;
   }
   Py_DECREF(M);
   Py_RETURN_NONE;
@@ -817,6 +822,58 @@ static double soil_slope(Coupler* self, int wi, double dw) {
  * (along x2) and Ts_v dv + Ts_w dw (about the axle) are stored for the caller to apply; the
  * motor torque is tau_u - D dw.  Returns 0 (nothing done) when the wheel is not in contact or
  * has no mass share. */
+/* Backward-Euler step of a wheel's share of the rover's motion along the ground normal N.
+ * At standstill WTIM's shear displacement is the shear rate over max(|wy|, |vx|/r, omega_reg),
+ * so the rim shear acts on the vertical velocity as a stiff damper (~4e3 N s/m per Husky wheel
+ * on dry sand): held explicitly over a step it rang period-2 (Fz alternating by 25-57 %) at
+ * dt >= 2 m/c, 5 ms on dry sand, lunar soil and FJS-1.  As coupled_step along x2:
+ *     m dvn = dt (Fn + Gn + Fn_v dvn),   Fn_v = dFn/dvn a secant over the explicit change,
+ * from the planar state (r0 given) and one more evaluation; the correction Fn_v dvn along N is
+ * added to C (bounded by the forces at hand, as the x2 step's). */
+static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
+                        const wtimResult* r0) {
+  const double* T = self->tr + 4 * wi;
+  double* V = self->trn + 3 * wi;
+  const double* N = self->nrm + 3 * wi;
+  const double* vw = self->buf + 6 * self->n + 3 * wi;
+  const double* f0 = self->buf + 12 * self->n + 3 * wi;
+  double* C = self->corr + 6 * wi;
+  const double m = T[0];
+  const double vn = vw[0] * N[0] + vw[1] * N[1] + vw[2] * N[2];
+  const double Fn = f0[0] * N[0] + f0[1] * N[1] + f0[2] * N[2];
+  wtimState st = self->planar[wi];
+  wtimResult r1;
+  double G, dv0, dvs, a, dv, dF;
+  G = V[2] != 0.0 ? m * (vn - V[0]) / dt - V[1] : -m * 9.81 * N[2];
+  {
+    const double gmax = m * 9.81 + fabs(Fn);
+    if (!isfinite(G)) G = 0.0;
+    if (fabs(G) > gmax) G = copysign(gmax, G);
+  }
+  V[0] = vn;
+  V[1] = Fn;
+  V[2] = 1.0;
+  dv0 = dt * (Fn + G) / m;
+  dvs = fabs(dv0) > 1e-5 ? dv0 : (dv0 < 0.0 ? -1e-5 : 1e-5);
+  st.v[2] += dvs;
+  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, o2, &st, &r1, NULL) !=
+      WTIM_OK)
+    return;
+  a = (r1.force[2] - r0->force[2]) / dvs;
+  if (!(a < 0.0) || !isfinite(a)) return; /* only a damper is made implicit */
+  dv = dt * (Fn + G) / (m - dt * a);
+  dF = a * dv;
+  {
+    const double fmax_ = fabs(Fn) + fabs(r0->force[2]) + 1e-9;
+    if (!isfinite(dF)) return;
+    if (fabs(dF) > fmax_) dF = copysign(fmax_, dF);
+  }
+  C[0] += dF * N[0];
+  C[1] += dF * N[1];
+  C[2] += dF * N[2];
+  V[1] = Fn + dF;
+}
+
 static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J, double tau_s,
                         double dt, double* tau_motor) {
   double* T = self->tr + 4 * wi;
@@ -833,6 +890,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   for (k = 0; k < 6; k++) C[k] = 0.0;
   if (!self->have_state || !self->planar_ok[wi] || !(m > 0.0) || !(J > 0.0)) {
     T[3] = 0.0;
+    self->trn[3 * wi + 2] = 0.0;
     return 0;
   }
   o2.side_walls = 0;
@@ -842,6 +900,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
    * mild (dt Fx_v / m < ~0.2 for the shipped rovers) and the spin-only step suffices */
   if (fabs(vx) > 0.2 && fabs(st.w[1] * self->wheels[wi].r) > 0.2) {
     T[3] = 0.0;
+    self->trn[3 * wi + 2] = 0.0;
     return 0;
   }
   Fx = X[3];
@@ -861,6 +920,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r0, NULL) !=
       WTIM_OK)
     return 0;
+  normal_step(self, wi, dt, &o2, &r0);
   st.v[0] = vx + dvs;
   if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r1, NULL) !=
       WTIM_OK)
@@ -895,7 +955,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
     if (fabs(dT) > tmax_) dT = copysign(tmax_, dT);
   }
   for (k = 0; k < 3; k++) {
-    C[k] = dF * X[k];
+    C[k] += dF * X[k]; /* on top of normal_step's correction along N */
     C[3 + k] = dT * a[k];
   }
   T[1] = vx;
