@@ -26,11 +26,10 @@ Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward co
 ``heuristic:<name>`` (a controller of :mod:`agents.heuristics`), or a path to an SB3 model
 ``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
 ``best_vecnormalize.pkl`` for ``best_model.zip``, or ``vecnormalize.pkl``; or
-``--vecnormalize``). A model trained on a residual (``env_wrapper:
-agents.residual.ResidualActionWrapper`` in the training config: its ``config.json`` or
-``<stem>_config.json`` beside it) is run as :class:`agents.residual.ResidualPolicy` on the plain
-environment. A label may be given as ``label=spec``. Every policy exposes
-``act(obs, info) -> action`` and ``reset()``.
+``--vecnormalize``). A model trained with an ``env_wrapper`` (residual or set-point action,
+:mod:`agents.wrappers`; read from the training's ``config.json`` or ``<stem>_config.json``
+beside the model) is run through the matching policy on the plain environment. A label may be
+given as ``label=spec``. Every policy exposes ``act(obs, info) -> action`` and ``reset()``.
 
 Metrics per episode (JSON keys): ``success``, ``return``, ``steps``, ``time`` [s] (simulated),
 ``time_to_goal`` [s] (success only), ``energy`` [J] (propulsion energy drawn from the bus),
@@ -190,14 +189,13 @@ def training_config(model_path: str | Path) -> dict[str, Any] | None:
 
 
 def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
-    """``policy`` as the environment's policy: a model trained with a residual wrapper (its
-    training config says so) becomes an :class:`agents.residual.ResidualPolicy`."""
-    from agents.residual import ResidualPolicy, residual_spec
+    """``policy`` as the environment's policy: a model trained with an ``env_wrapper`` (its
+    training config says so) is run through the matching policy of :mod:`agents.wrappers`."""
+    from agents.wrappers import wrap_policy, wrapper_spec
 
     cfg = training_config(model_path)
     wrapper = ((cfg or {}).get("hyperparams") or {}).get("env_wrapper")
-    spec = residual_spec(wrapper) if wrapper is not None else None
-    return policy if spec is None else ResidualPolicy(policy, env, **spec)
+    return wrap_policy(policy, env, wrapper_spec(wrapper) if wrapper is not None else None)
 
 
 def _heuristic(name: str, env):

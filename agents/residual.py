@@ -26,7 +26,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["ResidualActionWrapper", "ResidualPolicy", "compose", "residual_spec"]
+__all__ = ["ResidualActionWrapper", "ResidualPolicy", "compose"]
 
 
 def compose(base_action: np.ndarray, residual: np.ndarray, scale: float) -> np.ndarray:
@@ -126,17 +126,3 @@ class ResidualPolicy:
         return compose(base_a, self.model_policy.act(o, info), self.scale)
 
     __call__ = act
-
-
-def residual_spec(env_wrapper: Any) -> dict[str, Any] | None:
-    """The ResidualActionWrapper keyword arguments in an rl_zoo3 ``env_wrapper`` value (a class
-    path string, a ``{path: kwargs}`` mapping or a list of them), or None if it has none."""
-    items = env_wrapper if isinstance(env_wrapper, list) else [env_wrapper]
-    for item in items:
-        if isinstance(item, str) and item.endswith("ResidualActionWrapper"):
-            return {}
-        if isinstance(item, Mapping):
-            for path, kw in item.items():
-                if str(path).endswith("ResidualActionWrapper"):
-                    return dict(kw or {})
-    return None

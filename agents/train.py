@@ -80,23 +80,20 @@ def preprocess_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
     """Split rl_zoo3 hyperparameters into what :func:`train` needs.
 
     Returns a dict with ``n_envs``, ``n_timesteps``, ``normalize`` (None or VecNormalize
-    kwargs), ``env_kwargs``, ``monitor_kwargs``, ``residual`` (the
-    :class:`agents.residual.ResidualActionWrapper` kwargs of an ``env_wrapper`` entry, or None)
-    and ``ppo`` (PPO constructor kwargs, with ``policy``; schedules and ``policy_kwargs``
-    converted as rl_zoo3 does).
+    kwargs), ``env_kwargs``, ``monitor_kwargs``, ``wrapper`` (the ``env_wrapper`` entry as
+    ``(class name, kwargs)`` of :data:`agents.wrappers.WRAPPERS`, or None) and ``ppo`` (PPO
+    constructor kwargs, with ``policy``; schedules and ``policy_kwargs`` converted as rl_zoo3
+    does).
     """
-    from agents.residual import residual_spec
+    from agents.wrappers import wrapper_spec
 
     hp = copy.deepcopy(hp)
     unsupported = [k for k in ("frame_stack", "vec_env_wrapper", "callback") if k in hp]
-    wrapper = hp.pop("env_wrapper", None)
-    residual = residual_spec(wrapper) if wrapper is not None else None
-    if wrapper is not None and residual is None:
-        unsupported.append("env_wrapper (other than agents.residual.ResidualActionWrapper)")
     if unsupported:
         raise ValueError(f"agents.train does not support {unsupported} (use rl_zoo3)")
+    wrapper = hp.pop("env_wrapper", None)
     out: dict[str, Any] = {
-        "residual": residual,
+        "wrapper": wrapper_spec(wrapper) if wrapper is not None else None,
         "n_envs": int(hp.pop("n_envs", 1)),
         "n_timesteps": int(float(hp.pop("n_timesteps", 0))),
         "env_kwargs": hp.pop("env_kwargs", None) or {},
@@ -140,10 +137,10 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
 
     def __init__(self, env_id: str, env_kwargs: dict[str, Any], out: Path, eval_freq: int,
                  seeds: Sequence[int], verbose: int = 1,
-                 residual: dict[str, Any] | None = None) -> None:
+                 wrapper: tuple[str, dict[str, Any]] | None = None) -> None:
         super().__init__(verbose)
         self.env_id, self.env_kwargs = env_id, env_kwargs
-        self.residual = residual
+        self.wrapper = wrapper
         self.out, self.eval_freq, self.seeds = Path(out), int(eval_freq), list(seeds)
         self.history: list[dict[str, Any]] = []
         self.best_key: tuple | None = None
@@ -164,11 +161,10 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
         from agents.evaluate import SB3Policy, evaluate_policy
 
         t0 = time.time()
-        pol = SB3Policy(self.model, self._normalizer(), deterministic=True)
-        if self.residual is not None:
-            from agents.residual import ResidualPolicy
+        from agents.wrappers import wrap_policy
 
-            pol = ResidualPolicy(pol, self._env, **self.residual)
+        pol = wrap_policy(SB3Policy(self.model, self._normalizer(), deterministic=True),
+                          self._env, self.wrapper)
         res = evaluate_policy(self._env, pol, self.seeds, record=False)
         s = res["summary"]
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.time() - t0,
@@ -221,18 +217,16 @@ def _finite(obj):
 
 # ---------------------------------------------------------------------------------- train
 def _make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | None,
-                 info_keywords: tuple[str, ...], residual: dict[str, Any] | None = None):
+                 info_keywords: tuple[str, ...],
+                 wrapper: tuple[str, dict[str, Any]] | None = None):
     def _init():
         from stable_baselines3.common.monitor import Monitor
 
         from agents.evaluate import make_env
+        from agents.wrappers import apply_wrapper
 
         env = Monitor(make_env(env_id, env_kwargs), monitor_file, info_keywords=info_keywords)
-        if residual is not None:  # as rl_zoo3's env_wrapper: around the Monitor
-            from agents.residual import ResidualActionWrapper
-
-            env = ResidualActionWrapper(env, **residual)
-        return env
+        return apply_wrapper(env, wrapper)  # as rl_zoo3's env_wrapper: around the Monitor
 
     return _init
 
@@ -270,7 +264,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     info_kw = tuple(hp["monitor_kwargs"].get("info_keywords", MONITOR_INFO_KEYS))
     (out / "monitor").mkdir(exist_ok=True)
     fns = [_make_env_fn(env_id, env_kwargs, str(out / "monitor" / str(i)), info_kw,
-                        hp["residual"]) for i in range(n_envs)]
+                        hp["wrapper"]) for i in range(n_envs)]
     venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
     venv.seed(seed)
     if hp["normalize"] is not None:
@@ -290,7 +284,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     if eval_freq > 0 and eval_episodes > 0:
         eval_cb = EnvMetricsEvalCallback(env_id, env_kwargs, out, eval_freq,
                                          range(eval_seed, eval_seed + eval_episodes),
-                                         verbose=1, residual=hp["residual"])
+                                         verbose=1, wrapper=hp["wrapper"])
         callbacks.append(eval_cb)
     if checkpoint_freq > 0:
         callbacks.append(CheckpointCallback(max(checkpoint_freq // n_envs, 1),
