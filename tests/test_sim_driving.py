@@ -18,7 +18,8 @@ Measured (speed commands 3 rad/s husky, 4 rad/s ugv8):
 The ugv8 on level paper_table2_dry_sand (a loose sand) case failed until the ruts were stamped
 from net travel and the coupled spin-travel step was bounded (cbb2db5): it drove at slip 0.084
 where steady_state's free-rolling slip is −0.003, its rear wheels 53.6 mm deep in self-dug holes.
-MER is xfail (docs/physics.md, known limits).
+MER (0.6 rad/s = 7.8 cm/s) was xfail until the coupled step of its whole suspension
+(Coupler.set_mobility): vx 0.0727 m/s on clay at 1/400 and 1/200, slip 0.068.
 """
 
 from __future__ import annotations
@@ -68,10 +69,9 @@ FIRM = [
     pytest.param("ugv8", "paper_table6_clay", 1 / 400, id="ugv8-clay-400"),
     pytest.param("ugv8", "wong_lete_sand", 1 / 400, id="ugv8-lete-400"),
     pytest.param("ugv8", "paper_table2_dry_sand", 1 / 400, id="ugv8-table2sand-400"),
-    pytest.param("mer", "paper_table6_clay", 1 / 400, id="mer-clay-400",
-                 marks=pytest.mark.xfail(strict=False, reason=(
-                     "MER: the rocker-bogie modes chatter at rest and at 5 cm/s (docs/physics.md, "
-                     "known limits)"))),
+    pytest.param("mer", "paper_table6_clay", 1 / 400, id="mer-clay-400"),
+    pytest.param("mer", "paper_table6_clay", 1 / 200, id="mer-clay-200"),
+    pytest.param("mer", "wong_lete_sand", 1 / 400, id="mer-lete-400"),
 ]
 
 

@@ -20,7 +20,10 @@ vertical velocity as a damper of ~4e3 N s/m per wheel, beyond the explicit limit
 the coupler's backward-Euler step along the ground normal (Coupler.drive, normal_step): 0.0 %
 now, at the environments' dt = 5 ms included.
 
-Known failure (xfail): MER (rocker-bogie), unstable at rest.
+MER (rocker-bogie) chattered at rest (period-2, Fx +-220 N per wheel, slip +-1, Fz 30 % per step,
+load errors up to 11 %) until the coupled step of the whole suspension (Coupler.set_mobility,
+mobility_step): Fz chatter 0.3 %, sinkage errors 0.3 % (LETE sand, 1/400). At 1/200 a small yaw
+ring remains (xfail).
 """
 
 from __future__ import annotations
@@ -32,8 +35,8 @@ from wtim_gym.sim.simulation import Simulation
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import steady_state
 
-MER_UNSTABLE = ("MER is unstable at rest (creeps, slip ±1): the rocker-bogie modes are not "
-                "yet implicit")
+MER_200 = ("MER at dt = 1/200: sinkage within 0.3 %, but a residual yaw ring (Fz 1.9 % per step, "
+           "slip -0.1, 2e-3 rad/s) remains at rest")
 
 CASES = [
     pytest.param("husky", "wong_lete_sand", 1 / 400, id="husky-lete-400"),
@@ -51,8 +54,10 @@ CASES = [
     pytest.param("ugv8", "wong_dry_sand", 1 / 400, id="ugv8-drysand-400"),
     pytest.param("ugv8", "wong_dry_sand", 1 / 200, id="ugv8-drysand-200"),
     pytest.param("ugv8", "lunar_nominal", 1 / 200, id="ugv8-lunar-200"),
-    pytest.param("mer", "wong_lete_sand", 1 / 400, id="mer-lete-400",
-                 marks=pytest.mark.xfail(strict=False, reason=MER_UNSTABLE)),
+    pytest.param("mer", "wong_lete_sand", 1 / 400, id="mer-lete-400"),
+    pytest.param("mer", "paper_table6_clay", 1 / 400, id="mer-clay-400"),
+    pytest.param("mer", "wong_lete_sand", 1 / 200, id="mer-lete-200",
+                 marks=pytest.mark.xfail(strict=False, reason=MER_200)),
 ]
 
 

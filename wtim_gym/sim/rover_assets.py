@@ -34,11 +34,13 @@ __all__ = [
     "add_differential",
     "add_reflected_inertia",
     "add_rotor_gears",
+    "constrained_basis",
     "joint_maps",
     "load_rover",
     "release_joint_motors",
     "set_steering",
     "total_mass",
+    "wheel_mobility",
 ]
 
 
@@ -277,3 +279,81 @@ def load_rover(p, cfg: RoverConfig | str, base_position=None, base_orientation=(
     target = [c + float(b) for c, b in zip(com, base_position, strict=True)]
     p.resetBasePositionAndOrientation(body, target, list(base_orientation), **kw)
     return rover
+
+
+def constrained_basis(p, rover: LoadedRover) -> tuple[np.ndarray, list[int]]:
+    """Generalised velocities that respect the rover's rigid couplings, u = T v.
+
+    Returns (T, movable): T (ndof, nv) maps free velocities v to PyBullet's generalised
+    velocities u (the floating base's 6 first, then one per movable joint in index order, as in
+    ``calculateMassMatrix`` / ``calculateJacobian``), and the movable joint indices. Couplings:
+    each geared rotor turns ``cfg.rotors.gear_ratio`` times its wheel, the rocker differential
+    keeps ``q_a + ratio q_b = 0``, and the position-controlled steering joints are held (their
+    servo is stiff on the time scale of a step)."""
+    kw = _kw(rover.physics_client_id)
+    body = rover.body
+    movable = [j for j in range(p.getNumJoints(body, **kw))
+               if p.getJointInfo(body, j, **kw)[2] != p.JOINT_FIXED]
+    q = [s[0] for s in p.getJointStates(body, movable, **kw)]
+    base = len(p.calculateMassMatrix(body, q, **kw)) - len(movable)  # 6 floating, 0 fixed
+    col = {j: base + k for k, j in enumerate(movable)}
+    ndof = base + len(movable)
+    rotor_of = {int(w): int(r) for w, r in zip(rover.driven_joints.tolist(),
+                                                rover.rotor_joints.tolist(), strict=False)}
+    k = rover.cfg.rotors.gear_ratio if rover.cfg.rotors is not None else 1.0
+    held = {int(j) for j in rover.steer_joints.tolist()} | set(rotor_of.values())
+    cols: list[dict[int, float]] = [{i: 1.0} for i in range(base)]
+    diff = rover.cfg.differential
+    if diff is not None and rover.differential is not None:
+        a, b = (rover.joint_index[j] for j in diff.joints)
+        cols.append({col[a]: 1.0, col[b]: -1.0 / diff.ratio})
+        held |= {a, b}
+    for j in movable:
+        if j in held:
+            continue
+        c = {col[j]: 1.0}
+        if j in rotor_of:
+            c[col[rotor_of[j]]] = k
+        cols.append(c)
+    T = np.zeros((ndof, len(cols)))
+    for i, c in enumerate(cols):
+        for r, v in c.items():
+            T[r, i] = v
+    return T, movable
+
+
+def wheel_mobility(p, rover: LoadedRover, basis: tuple[np.ndarray, list[int]],
+                   directions: np.ndarray, axles: np.ndarray,
+                   radii: np.ndarray) -> np.ndarray:
+    """Mobility W = G M^-1 G^T of the wheels' rates at the present configuration.
+
+    Per wheel i (rows and columns 5 i .. 5 i + 4): the velocity of its centre along
+    ``directions[i, 0]`` and ``directions[i, 1]`` (world unit vectors, (n, 3, 3)), its angular
+    velocity about ``axles[i]`` ((n, 3)), its joint speed and the velocity along
+    ``directions[i, 2]`` of its rim's bottom, ``radii[i]`` below the centre along
+    ``directions[i, 1]`` (where the lateral shear acts); W maps forces along those
+    directions at the centre, a torque about the axle on the wheel and a torque on its joint to
+    the rates' derivatives. M is the mass matrix and G the rates' Jacobian in the free velocities
+    of :func:`constrained_basis` (``basis``, its result). The inverse of W's linear block is the
+    operational-space inertia of the stacked wheel points (singular for a rigid chassis with
+    more than two wheels; W is not)."""
+    kw = _kw(rover.physics_client_id)
+    T, movable = basis
+    q = [s[0] for s in p.getJointStates(rover.body, movable, **kw)]
+    M = np.asarray(p.calculateMassMatrix(rover.body, q, **kw))
+    zero = [0.0] * len(q)
+    d = np.asarray(directions, dtype=float)
+    a = np.asarray(axles, dtype=float)
+    base = M.shape[0] - len(movable)
+    col = {j: base + k for k, j in enumerate(movable)}
+    rows = []
+    for i, link in enumerate(rover.wheel_joints.tolist()):
+        lin, ang = p.calculateJacobian(rover.body, int(link), [0.0, 0.0, 0.0], q, zero, zero,
+                                       **kw)
+        lin_t = np.asarray(lin) @ T
+        rows.extend([d[i, 0] @ lin_t, d[i, 1] @ lin_t, a[i] @ (np.asarray(ang) @ T),
+                     T[col[int(link)]],
+                     d[i, 2] @ lin_t + radii[i] * (d[i, 0] @ (np.asarray(ang) @ T))])
+    G = np.vstack(rows)
+    Mr = T.T @ M @ T
+    return G @ np.linalg.solve(Mr, G.T)

@@ -43,7 +43,14 @@ from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
-from wtim_gym.sim.rover_assets import LoadedRover, add_reflected_inertia, load_rover, set_steering
+from wtim_gym.sim.rover_assets import (
+    LoadedRover,
+    add_reflected_inertia,
+    constrained_basis,
+    load_rover,
+    set_steering,
+    wheel_mobility,
+)
 from wtim_gym.sim.rover_config import RoverConfig, load_rover_config
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import ModelOptions, Wheel, steady_state, wheel_forces
@@ -52,6 +59,10 @@ __all__ = ["Simulation", "SimulationError", "WheelReadout"]
 
 GRAVITY = 9.80665
 CONTROL_MODES = ("speed", "torque", "current")
+# an articulated suspension's effective wheel masses are recomputed this often [s] (its
+# configuration and the wheels' headings change little over it below 0.2 m/s, the speed below
+# which they are used; a refresh costs ~0.4 ms for MER)
+MASS_REFRESH = 0.05
 
 
 class SimulationError(RuntimeError):
@@ -141,12 +152,17 @@ class Simulation:
             (self.terrain.dx, self.terrain.dy), self.terrain.soil_map)
         self._setup_belly()
         self._setup_damping(float(damping_ratio), start)
-        # the coupled spin-travel step assumes a rigid chassis, each wheel carrying its share of
-        # the mass; on an articulated suspension (MER's rocker-bogie) a wheel's travel is the
-        # bogie's, whose effective mass is unknown here, so those wheels keep the spin-only step
+        # the implicit steps of travel and normal motion (Coupler.drive) need each wheel's
+        # effective mass: on a rigid chassis its share M/n; on an articulated suspension (MER's
+        # rocker-bogie) a bound from the suspension's mobility, refreshed as it moves
         n_w = len(self.wheels)
-        rigid = len(self.cfg.passive_joints) == 0
-        self._coupler.set_translation(np.full(n_w, self.cfg.mass / n_w if rigid else 0.0))
+        self._articulated = len(self.cfg.passive_joints) > 0
+        self._mass_every = max(1, int(round(MASS_REFRESH / self.dt)))
+        self._mass_countdown = 0
+        self._mobility_basis = (constrained_basis(p, self.rover) if self._articulated
+                                else None)
+        if not self._articulated:
+            self._coupler.set_translation(np.full(n_w, self.cfg.mass / n_w))
         self._wheel_links = [int(j) for j in self.rover.wheel_joints]
         self._driven = [int(j) for j in self.rover.driven_joints]
         self._driven_pos = [self._wheel_links.index(j) for j in self._driven]
@@ -414,8 +430,32 @@ class Simulation:
         self._last_base = base_pos
         self.time += self.dt
 
+    def wheel_mobility(self) -> np.ndarray:
+        """Mobility W = J M^-1 J^T (2n, 2n) [1/kg] of the wheel centres along each wheel's
+        heading x2 and the ground normal under it (row 2 i + d: wheel i, d = 0 x2, 1 normal)
+        at the present configuration, for ``Coupler.set_mobility`` (see
+        :func:`~wtim_gym.sim.rover_assets.wheel_mobility`)."""
+        basis = self._mobility_basis or constrained_basis(self.p, self.rover)
+        states = self.p.getLinkStates(self.rover.body, self._wheel_links,
+                                      computeForwardKinematics=1, physicsClientId=self.cid)
+        pos = np.array([s[0] for s in states])
+        axle = np.array([np.array(self.p.getMatrixFromQuaternion(s[1])).reshape(3, 3)[:, 1]
+                         for s in states])
+        _, normal = self.terrain.height(pos[:, 0], pos[:, 1])
+        normal = np.asarray(normal, dtype=float).reshape(-1, 3)
+        x2 = np.cross(axle, normal)
+        x2 /= np.maximum(np.linalg.norm(x2, axis=1, keepdims=True), 1e-12)
+        y2 = np.cross(normal, x2)
+        return wheel_mobility(self.p, self.rover, basis, np.stack([x2, normal, y2], axis=1),
+                              axle, np.array([w.radius for w in self.wheels]))
+
     def _physics_step(self) -> None:
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
+        if self._articulated:
+            self._mass_countdown -= 1
+            if self._mass_countdown <= 0:
+                coupler.set_mobility(self.wheel_mobility())
+                self._mass_countdown = self._mass_every
         states = p.getLinkStates(body, self._wheel_links, computeLinkVelocity=1,
                                  computeForwardKinematics=1, physicsClientId=cid)
         try:

@@ -15,6 +15,11 @@
 
 #include "wtim.h"
 
+/* rates per wheel in the articulated suspension's coupled step (mobility_step): travel along
+ * x2, speed along the normal, spin about the axle, joint speed, lateral speed along y2 */
+#define MOB_NC 5
+#define MOB_PASSES 3
+
 typedef struct {
   PyObject_HEAD int n;                /* wheels */
   int nsoil;
@@ -44,6 +49,12 @@ typedef struct {
   wtimResult* res_sub;                /* (n,) results of the wheels stamping this step        */
   int* idx_sub;                       /* (n,) their wheel indices                             */
   double* damp_ref;                   /* (n,) sinkage at which it is fully on [m] */
+  /* articulated suspension (set_mobility): the coupled implicit step of all wheels at once */
+  double* mob;                        /* (2n, 2n) mobility of the wheel centres along x2, N  */
+  double* mob_pre;                    /* (n, 2) motor torque from mobility_step, valid flag  */
+  double* mob_hist;                   /* (n, 4) last v.x2, v.N [m/s], applied force.x2, .N   */
+  double* mob_work;                   /* (2n, 2n + 1) system, (n, 8) per-wheel slopes        */
+  int mob_have_hist;
   int have_state;
   /* belly */
   int nb;
@@ -86,6 +97,10 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->res_sub);
   PyMem_Free(self->idx_sub);
   PyMem_Free(self->damp_ref);
+  PyMem_Free(self->mob);
+  PyMem_Free(self->mob_pre);
+  PyMem_Free(self->mob_hist);
+  PyMem_Free(self->mob_work);
   PyMem_Free(self->belly_local);
   PyMem_Free(self->belly_area);
   PyMem_Free(self->belly_buf);
@@ -972,6 +987,397 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   return 1;
 }
 
+PyDoc_STRVAR(set_mobility_doc,
+             "set_mobility(W)\n\n"
+             "For an articulated suspension: the mobility W = G M^-1 G^T (4n, 4n) of, per wheel i\n"
+             "(rows 4 i .. 4 i + 3), its centre's velocity along its x2 axis and along the ground\n"
+             "normal, its angular velocity about its axle, and its joint speed, at the present\n"
+             "configuration (wtim_gym.sim.rover_assets.wheel_mobility): the response of these\n"
+             "rates to a force along x2 or N at the centre, a torque about the axle on the wheel\n"
+             "and a torque on the joint.  drive() then makes the soil's rate dependence and the\n"
+             "motors' slopes implicit for all wheels in one coupled step (mobility_step).  None\n"
+             "switches it off.  Refresh it as the suspension moves; the step's history is kept.");
+
+static void mobility_free(Coupler* self) {
+  PyMem_Free(self->mob);
+  PyMem_Free(self->mob_pre);
+  PyMem_Free(self->mob_hist);
+  PyMem_Free(self->mob_work);
+  self->mob = self->mob_pre = self->mob_hist = self->mob_work = NULL;
+  self->mob_have_hist = 0;
+}
+
+static PyObject* coupler_set_mobility(Coupler* self, PyObject* arg) {
+  const int m = MOB_NC * self->n;
+  PyArrayObject* W;
+  int k;
+  if (arg == Py_None) {
+    mobility_free(self);
+    Py_RETURN_NONE;
+  }
+  W = (PyArrayObject*)PyArray_FROMANY(arg, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  if (!W || PyArray_DIM(W, 0) != m || PyArray_DIM(W, 1) != m) {
+    Py_XDECREF(W);
+    PyErr_Clear();
+    PyErr_Format(PyExc_ValueError, "mobility must be None or a float64 array of shape (%d, %d)",
+                 m, m);
+    return NULL;
+  }
+  for (k = 0; k < m * m; k++) {
+    const double x = ((const double*)PyArray_DATA(W))[k];
+    if (!isfinite(x) || (k % (m + 1) == 0 && !(x > 0.0))) {
+      Py_DECREF(W);
+      PyErr_Format(PyExc_ValueError, "mobility: entry (%d, %d) = %g must be finite (and > 0 on "
+                   "the diagonal)", k / m, k % m, x);
+      return NULL;
+    }
+  }
+  if (!self->mob) {
+    self->mob = PyMem_Calloc((size_t)m * m, sizeof(double));
+    self->mob_pre = PyMem_Calloc((size_t)2 * self->n, sizeof(double));
+    self->mob_hist = PyMem_Calloc((size_t)2 * m, sizeof(double));
+    self->mob_work = PyMem_Calloc((size_t)m * (m + 1) + (size_t)16 * self->n + 4 * (size_t)m,
+                                  sizeof(double));
+    self->mob_have_hist = 0;
+    if (!self->mob || !self->mob_pre || !self->mob_hist || !self->mob_work) {
+      Py_DECREF(W);
+      mobility_free(self);
+      return PyErr_NoMemory();
+    }
+  }
+  memcpy(self->mob, PyArray_DATA(W), sizeof(double) * m * m);
+  Py_DECREF(W);
+  Py_RETURN_NONE;
+}
+
+/* Solve A x = b in place by Gaussian elimination with partial pivoting; A is (m, m + 1) with b
+ * as its last column, x overwrites it.  Returns 0 if singular. */
+static int solve_dense(double* A, int m) {
+  const int w = m + 1;
+  int i, j, k;
+  for (k = 0; k < m; k++) {
+    int piv = k;
+    double best = fabs(A[k * w + k]);
+    for (i = k + 1; i < m; i++)
+      if (fabs(A[i * w + k]) > best) {
+        best = fabs(A[i * w + k]);
+        piv = i;
+      }
+    if (!(best > 1e-300)) return 0;
+    if (piv != k)
+      for (j = k; j < w; j++) {
+        const double t = A[k * w + j];
+        A[k * w + j] = A[piv * w + j];
+        A[piv * w + j] = t;
+      }
+    for (i = k + 1; i < m; i++) {
+      const double f = A[i * w + k] / A[k * w + k];
+      if (f == 0.0) continue;
+      for (j = k; j < w; j++) A[i * w + j] -= f * A[k * w + j];
+    }
+  }
+  for (k = m - 1; k >= 0; k--) {
+    double x = A[k * w + m];
+    for (j = k + 1; j < m; j++) x -= A[k * w + j] * A[j * w + m];
+    A[k * w + m] = x / A[k * w + k];
+    if (!isfinite(A[k * w + m])) return 0;
+  }
+  return 1;
+}
+
+static void motor_law(const double* P, const double* S, int mode, double cmd, double w,
+                      double* vreq_, double* err_, double* tau_u_, double* D_);
+
+static int motor_of(const Coupler* self, int wi) {
+  int k;
+  for (k = 0; k < self->nm; k++)
+    if ((int)self->mp[MP_COUNT * k + MP_WHEEL] == wi) return k;
+  return -1;
+}
+
+/* Coupled backward-Euler step of an articulated suspension (MER's rocker-bogie), all wheels at
+ * once.  coupled_step and normal_step give each wheel of a rigid chassis its share M/n of one
+ * rigid body; on a rocker-bogie a wheel's travel and normal motion are its bogie's and rocker's,
+ * coupled to the other wheels (a bogie wheel pushed down lifts its partner; a torque on a wheel
+ * turns its bogie), and with any per-wheel mass it still rang period-2 (Fz +-10-40 %).  Per
+ * wheel, y = (travel speed along x2, speed along N, spin about the axle, joint speed) and
+ * phi = (soil force along x2, along N, soil torque about the axle, motor torque on the joint);
+ * W (set_mobility) maps phi to dy/dt.  The soil's slopes against its own wheel's travel, normal
+ * speed and spin (secants over the explicit step's changes, planar state, four evaluations; the
+ * normal one only where it is a damper, with compute()'s damping -c vn added: a damper of the
+ * same kind) and the motor law's -D against joint speed form the block-diagonal S, and b is the
+ * rest's share of dy/dt (gravity, constraints, lateral forces: the last step's measured
+ * change less W times the last applied phi):
+ *     (I - dt W S) dy = dt (W phi + b),   dphi = S dy.
+ * The soil corrections go into corr, the motor torques tau_u - D dqj into mob_pre, bounded as
+ * coupled_step's.  Wheels out of contact or at cruise (travel and rim speed above 0.2 m/s)
+ * keep explicit soil forces.  The first step after a reset only records the history. */
+static void mobility_step(Coupler* self, const double* wspeed, const double* cmd, int mode,
+                          double dt) {
+  const int n = self->n, m = MOB_NC * n, w1 = m + 1;
+  double* A = self->mob_work;
+  double* sl = A + (size_t)m * w1; /* per wheel 16: a11 a12 b21 b22 an D tau_u active, ... */
+  double* y = sl + 16 * n;
+  double* phi = y + m;
+  double* b = phi + m;
+  double* H = self->mob_hist; /* last y (m), last applied phi (m) */
+  const double* W = self->mob;
+  double* dyp = b + m; /* the first pass's solution */
+  int i, j, k, pass, have = self->mob_have_hist;
+  wtimOptions o2 = self->opt;
+  o2.side_walls = 0;
+  for (i = 0; i < n; i++) {
+    double* C = self->corr + 6 * i;
+    for (k = 0; k < 6; k++) C[k] = 0.0;
+    self->mob_pre[2 * i + 1] = 0.0;
+  }
+  if (!self->have_state) {
+    self->mob_have_hist = 0;
+    return;
+  }
+  for (i = 0; i < n; i++) {
+    const double* X = self->x2w + 4 * i;
+    const double* N = self->nrm + 3 * i;
+    const double* ax = self->buf + 3 * n + 3 * i;
+    const double* vw = self->buf + 6 * n + 3 * i;
+    const double* ww = self->buf + 9 * n + 3 * i;
+    const double* fw = self->buf + 12 * n + 3 * i;
+    const double* tw = self->buf + 15 * n + 3 * i;
+    const int mk = motor_of(self, i);
+    double* yi = y + MOB_NC * i;
+    double* pi = phi + MOB_NC * i;
+    double* q = sl + 16 * i;
+    for (k = 0; k < 16; k++) q[k] = 0.0;
+    if (self->planar_ok[i]) {
+      const double Y[3] = {N[1] * X[2] - N[2] * X[1], N[2] * X[0] - N[0] * X[2],
+                           N[0] * X[1] - N[1] * X[0]}; /* y2 = N x x2 */
+      yi[0] = vw[0] * X[0] + vw[1] * X[1] + vw[2] * X[2];
+      yi[1] = vw[0] * N[0] + vw[1] * N[1] + vw[2] * N[2];
+      /* lateral: at the rim's bottom (the lateral shear acts there, a radius below the
+       * centre; its moment about x2 rolls the suspension) */
+      yi[4] = vw[0] * Y[0] + vw[1] * Y[1] + vw[2] * Y[2] +
+              self->wheels[i].r * (ww[0] * X[0] + ww[1] * X[1] + ww[2] * X[2]);
+      pi[0] = X[3];
+      pi[1] = fw[0] * N[0] + fw[1] * N[1] + fw[2] * N[2];
+      pi[4] = fw[0] * Y[0] + fw[1] * Y[1] + fw[2] * Y[2];
+    } else { /* no contact: no soil force, and these rates are unused */
+      yi[0] = H[MOB_NC * i];
+      yi[1] = H[MOB_NC * i + 1];
+      yi[4] = H[MOB_NC * i + 4];
+      pi[0] = pi[1] = pi[4] = 0.0;
+    }
+    yi[2] = ww[0] * ax[0] + ww[1] * ax[1] + ww[2] * ax[2];
+    pi[2] = tw[0] * ax[0] + tw[1] * ax[1] + tw[2] * ax[2];
+    yi[3] = mk >= 0 ? wspeed[mk] : H[MOB_NC * i + 3];
+    pi[3] = 0.0;
+    if (mk >= 0) {
+      double vreq, err;
+      motor_law(self->mp + MP_COUNT * mk, self->ms + MS_COUNT * mk, mode, cmd[mk], wspeed[mk],
+                &vreq, &err, q + 6, q + 5);
+      pi[3] = q[6];
+    }
+  }
+  /* b: the measured change less the applied phi's share of it (last step) */
+  for (j = 0; j < m; j++) {
+    double wf = 0.0;
+    for (k = 0; k < m; k++) wf += W[j * m + k] * H[m + k];
+    b[j] = (y[j] - H[j]) / dt - wf;
+    if (!isfinite(b[j])) have = 0;
+  }
+  memcpy(H, y, sizeof(double) * m);
+  memcpy(H + m, phi, sizeof(double) * m);
+  self->mob_have_hist = 1;
+  if (!have) return;
+  /* two passes: the soil's slopes as secants over the explicit step's changes, then over the
+   * first solve's (the explicit change overshoots far where the soil force saturates, and
+   * the secant over it is too shallow: the first solve alone still flipped the sign of
+   * MER's yaw rate every step) */
+  for (pass = 0; pass < MOB_PASSES; pass++) {
+  /* the soil's slopes per wheel; the motor's D always */
+  for (i = 0; i < n; i++) {
+    double* q = sl + 16 * i;
+    wtimState st;
+    wtimResult r0, r1, r2, r3, r4, r5;
+    double dy0[MOB_NC], dvs, dns, dws, dls, an;
+    if (motor_of(self, i) >= 0) q[7] = 1.0; /* the motor's slope: always */
+    if (!self->planar_ok[i]) continue;
+    st = self->planar[i];
+    if (fabs(st.v[0]) > 0.2 && fabs(st.w[1] * self->wheels[i].r) > 0.2) continue;
+    for (j = 0; j < MOB_NC; j++) {
+      double acc = b[MOB_NC * i + j];
+      for (k = 0; k < m; k++) acc += W[(MOB_NC * i + j) * m + k] * phi[k];
+      dy0[j] = pass == 0 ? dt * acc : dyp[MOB_NC * i + j];
+    }
+    dvs = fabs(dy0[0]) > 1e-4 ? dy0[0] : (dy0[0] < 0.0 ? -1e-4 : 1e-4);
+    dns = fabs(dy0[1]) > 1e-5 ? dy0[1] : (dy0[1] < 0.0 ? -1e-5 : 1e-5);
+    dls = fabs(dy0[4]) > 1e-4 ? dy0[4] : (dy0[4] < 0.0 ? -1e-4 : 1e-4);
+    {
+      const double fl = 1e-4 * (1.0 + fabs(st.w[1]));
+      dws = fabs(dy0[2]) > fl ? dy0[2] : (dy0[2] < 0.0 ? -fl : fl);
+    }
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r0, NULL) !=
+        WTIM_OK)
+      continue;
+    st.v[0] += dvs;
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r1, NULL) !=
+        WTIM_OK)
+      continue;
+    st.v[0] = self->planar[i].v[0];
+    st.v[2] += dns;
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r3, NULL) !=
+        WTIM_OK)
+      continue;
+    st.v[2] = self->planar[i].v[2];
+    st.w[1] += dws;
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r2, NULL) !=
+        WTIM_OK)
+      continue;
+    /* lateral: from the wheel's true lateral speed (the planar state has none) */
+    st.w[1] = self->planar[i].w[1];
+    st.v[1] = y[MOB_NC * i + 4];
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r4, NULL) !=
+        WTIM_OK)
+      continue;
+    st.v[1] += dls;
+    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r5, NULL) !=
+        WTIM_OK)
+      continue;
+    q[8] = (r5.force[1] - r4.force[1]) / dls;
+    q[9] = (r5.torque[0] - r4.torque[0]) / dls;
+    if (!(q[8] < 0.0) || !isfinite(q[8]) || !isfinite(q[9])) q[8] = q[9] = 0.0;
+    an = (r3.force[2] - r0.force[2]) / dns;
+    if (!(an < 0.0) || !isfinite(an)) an = 0.0; /* only a damper is made implicit */
+    if (self->damping[i] > 0.0) {
+      double ramp = self->res[i].sinkage / self->damp_ref[i];
+      ramp = ramp < 0.0 ? 0.0 : (ramp > 1.0 ? 1.0 : ramp);
+      an -= self->damping[i] * ramp;
+    }
+    q[0] = (r1.force[0] - r0.force[0]) / dvs;
+    q[1] = (r2.force[0] - r0.force[0]) / dws;
+    q[2] = (r1.torque[1] - r0.torque[1]) / dvs;
+    q[3] = (r2.torque[1] - r0.torque[1]) / dws;
+    q[4] = an;
+    if (!isfinite(q[0]) || !isfinite(q[1]) || !isfinite(q[2]) || !isfinite(q[3])) {
+      q[0] = q[1] = q[2] = q[3] = q[4] = 0.0;
+      continue;
+    }
+    q[7] = 2.0;
+  }
+  /* (I - dt W S) dy = dt (W phi + b); S's columns per wheel: (x, n, w, j) */
+  for (j = 0; j < m; j++) {
+    double r = b[j];
+    for (k = 0; k < m; k++) r += W[j * m + k] * phi[k];
+    for (k = 0; k < m; k++) A[j * w1 + k] = j == k ? 1.0 : 0.0;
+    for (i = 0; i < n; i++) {
+      const double* q = sl + 16 * i;
+      const double* Wr = W + j * m + MOB_NC * i;
+      double* Ar = A + j * w1 + MOB_NC * i;
+      if (q[7] == 0.0) continue;
+      /* (W S)_{j, 4i + c} = sum_r W_{j, 4i + r} S_{r c}, S = [[a11 0 a12 0] [0 an 0 0]
+       * [b21 0 b22 0] [0 0 0 -D]] */
+      Ar[0] -= dt * (Wr[0] * q[0] + Wr[2] * q[2]);
+      Ar[1] -= dt * (Wr[1] * q[4]);
+      Ar[2] -= dt * (Wr[0] * q[1] + Wr[2] * q[3]);
+      Ar[3] -= dt * (-Wr[3] * q[5]);
+      Ar[4] -= dt * (Wr[4] * q[8]);
+    }
+    A[j * w1 + m] = dt * r;
+  }
+  if (!solve_dense(A, m)) return;
+  for (j = 0; j < m; j++) dyp[j] = A[j * w1 + m];
+  }
+  for (i = 0; i < n; i++) {
+    const double* q = sl + 16 * i;
+    const double* X = self->x2w + 4 * i;
+    const double* N = self->nrm + 3 * i;
+    const double* ax = self->buf + 3 * n + 3 * i;
+    const double* pi = phi + MOB_NC * i;
+    const double* dy = A + (size_t)MOB_NC * i * w1 + m; /* dy[c * w1] */
+    double* C = self->corr + 6 * i;
+    const double dvx = dy[0], dvn = dy[w1], dw = dy[2 * w1], dq = dy[3 * w1], dvl = dy[4 * w1];
+    double dF = q[0] * dvx + q[1] * dw, dN = q[4] * dvn, dT = q[2] * dvx + q[3] * dw,
+           dL = q[8] * dvl, dTl = q[9] * dvl;
+    if (q[7] == 0.0) continue;
+    if (q[7] == 2.0 && isfinite(dF) && isfinite(dN) && isfinite(dT) && isfinite(dL)) {
+      /* as coupled_step: the implicit step only relaxes the soil's forces towards their
+       * end-of-step values, never by more than the forces at hand */
+      const double fmax_ = 2.0 * fabs(pi[0]) + 1e-9, nmax_ = 2.0 * fabs(pi[1]) + 1e-9,
+                   tmax_ = 2.0 * fabs(pi[2]) + 1e-9, lmax_ = 2.0 * fabs(pi[4]) + 1e-9;
+      const double Y[3] = {N[1] * X[2] - N[2] * X[1], N[2] * X[0] - N[0] * X[2],
+                           N[0] * X[1] - N[1] * X[0]};
+      if (fabs(dL) > lmax_) {
+        dTl *= lmax_ / fabs(dL);
+        dL = copysign(lmax_, dL);
+      }
+      if (!isfinite(dTl)) dTl = 0.0;
+      if (fabs(dF) > fmax_) dF = copysign(fmax_, dF);
+      if (fabs(dN) > nmax_) dN = copysign(nmax_, dN);
+      if (fabs(dT) > tmax_) dT = copysign(tmax_, dT);
+      for (k = 0; k < 3; k++) {
+        C[k] = dF * X[k] + dN * N[k] + dL * Y[k];
+        C[3 + k] = dT * ax[k] + dTl * X[k];
+      }
+      H[m + MOB_NC * i] = pi[0] + dF;
+      H[m + MOB_NC * i + 1] = pi[1] + dN;
+      H[m + MOB_NC * i + 2] = pi[2] + dT;
+      H[m + MOB_NC * i + 4] = pi[4] + dL;
+    }
+    if (isfinite(dq)) {
+      /* the motor's own correction, bounded as in coupled_step */
+      double cm = -q[5] * dq;
+      const double cmax = fabs(q[6]) + fabs(pi[2]) + 1e-9;
+      if (fabs(cm) > cmax) cm = copysign(cmax, cm);
+      self->mob_pre[2 * i] = q[6] + cm;
+      self->mob_pre[2 * i + 1] = 1.0;
+    }
+  }
+}
+
+/* After the motors' limits: the applied motor torques into the history of mobility_step. */
+static void mobility_applied(Coupler* self) {
+  int k;
+  if (!self->mob || !self->mob_have_hist) return;
+  for (k = 0; k < self->nm; k++) {
+    const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
+    self->mob_hist[MOB_NC * self->n + MOB_NC * wi + 3] = self->ms[MS_COUNT * k + MS_TORQUE];
+  }
+}
+
+/* The motor's command law before its limits at wheel speed w: the requested voltage, the speed
+ * error (speed mode), the wheel torque tau_u it would give and its slope -D against w (>= 0). */
+static void motor_law(const double* P, const double* S, int mode, double cmd, double w,
+                      double* vreq_, double* err_, double* tau_u_, double* D_) {
+  const double kt = P[MP_KT], R = P[MP_R], N = P[MP_N], eta = P[MP_ETA];
+  const double wm = w * N, emf = kt * wm;
+  const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
+  const double visc = P[MP_VISC] * wm;
+  double vreq, err = 0.0, dvdw;
+  if (mode == 0) {
+    err = cmd - w;
+    vreq = P[MP_KP] * err + S[MS_INT] + (P[MP_FF] != 0.0 ? kt * N * cmd : 0.0);
+    dvdw = -P[MP_KP];
+  } else if (mode == 1) {
+    /* desired shaft torque through the gearbox in the direction of power flow */
+    const double gain = cmd * w >= 0.0 ? N * eta : N / eta;
+    const double ts = cmd / gain + coul + visc;
+    vreq = ts * R / kt + emf;
+    dvdw = kt * N + P[MP_VISC] * N * R / kt; /* holds the torque: d tau_u / dw = 0 */
+  } else {
+    vreq = cmd * R + emf;
+    dvdw = kt * N; /* holds the current */
+  }
+  {
+    const double iu = (vreq - emf) / R;
+    const double tsu = kt * iu - coul - visc;
+    const double gain = tsu * wm >= 0.0 ? N * eta : N / eta;
+    const double D = -gain * (kt * (dvdw - kt * N) / R - P[MP_VISC] * N);
+    *tau_u_ = tsu * gain;
+    *D_ = D > 0.0 ? D : 0.0;
+  }
+  *vreq_ = vreq;
+  *err_ = err;
+}
+
 static double motor_step(Coupler* self, int wi, const double* P, double* S, int mode, double cmd,
                          double w, double dt, double tau_ext) {
   const double kt = P[MP_KT], R = P[MP_R], N = P[MP_N], eta = P[MP_ETA];
@@ -981,32 +1387,19 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
   const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
   const double visc = P[MP_VISC] * wm;
   const double J = P[MP_J];
-  double vreq, v, i, ts, err = 0.0, dvdw = 0.0;
-  if (mode == 0) {
-    err = cmd - w;
-    vreq = P[MP_KP] * err + S[MS_INT] + (P[MP_FF] != 0.0 ? kt * N * cmd : 0.0);
-    dvdw = -P[MP_KP];
-  } else if (mode == 1) {
-    /* desired shaft torque through the gearbox in the direction of power flow */
-    const double gain = cmd * w >= 0.0 ? N * eta : N / eta;
-    ts = cmd / gain + coul + visc;
-    vreq = ts * R / kt + emf;
-    dvdw = kt * N + P[MP_VISC] * N * R / kt; /* holds the torque: d tau_u / dw = 0 */
-  } else {
-    vreq = cmd * R + emf;
-    dvdw = kt * N; /* holds the current */
-  }
+  double vreq, v, i, ts, err, tau_u, D;
+  motor_law(P, S, mode, cmd, w, &vreq, &err, &tau_u, &D);
   v = vreq;
   if (J > 0.0) {
-    /* unlimited law at this speed and its slope */
-    const double iu = (vreq - emf) / R;
-    const double tsu = kt * iu - coul - visc;
-    const double gain = tsu * wm >= 0.0 ? N * eta : N / eta;
-    const double tau_u = tsu * gain;
-    double D = -gain * (kt * (dvdw - kt * N) / R - P[MP_VISC] * N);
     double dw, tau;
-    if (!(D > 0.0)) D = 0.0;
-    if (!coupled_step(self, wi, tau_u, D, J, tau_ext, dt, &tau)) {
+    double gain;
+    {
+      const double tsu = kt * (vreq - emf) / R - coul - visc;
+      gain = tsu * wm >= 0.0 ? N * eta : N / eta;
+    }
+    if (self->mob_pre && self->mob_pre[2 * wi + 1] != 0.0) {
+      tau = self->mob_pre[2 * wi]; /* the suspension's coupled step (mobility_step) */
+    } else if (!coupled_step(self, wi, tau_u, D, J, tau_ext, dt, &tau)) {
       /* spin alone: the soil's slope as a secant over the spin change the step would make */
       const double dw0 = dt * (tau_u + tau_ext) / (J + dt * D);
       const double floor_ = 1e-4 * (1.0 + fabs(w));
@@ -1105,6 +1498,31 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
                  PySequence_Fast_GET_SIZE(f), self->nm);
     return NULL;
   }
+  if (self->mob && !lumped) {
+    /* the articulated suspension's coupled step needs every wheel's speed first */
+    double ws[64];
+    if (self->nm > 64) {
+      Py_DECREF(f);
+      PyErr_Format(PyExc_ValueError, "drive: %d motors; the coupled suspension step (set_mobility)"
+                   " supports at most 64", self->nm);
+      return NULL;
+    }
+    for (k = 0; k < self->nm; k++) {
+      PyObject* js = PySequence_Fast_GET_ITEM(f, k);
+      if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
+        Py_DECREF(f);
+        PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
+        return NULL;
+      }
+      ws[k] = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
+      if (ws[k] == -1.0 && PyErr_Occurred()) {
+        Py_DECREF(f);
+        return NULL;
+      }
+      if (!isfinite(ws[k])) ws[k] = 0.0; /* rejected by name in the loop below */
+    }
+    mobility_step(self, ws, (const double*)PyArray_DATA(cmd), mode, dt);
+  }
   out = PyTuple_New(self->nm);
   if (!out) {
     Py_DECREF(f);
@@ -1141,6 +1559,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     PyTuple_SET_ITEM(out, k, PyFloat_FromDouble(tau));
   }
   Py_DECREF(f);
+  if (!lumped) mobility_applied(self);
   if (lumped) {
     double Fb[3] = {0.0, 0.0, 0.0}, Tb[3] = {0.0, 0.0, 0.0};
     int i;
@@ -1272,13 +1691,13 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
 }
 
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
-
 static PyMethodDef coupler_methods[] = {
     {"compute", (PyCFunction)(void (*)(void))coupler_compute, METH_FASTCALL, compute_doc},
     {"deform", (PyCFunction)coupler_deform, METH_O, deform_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
     {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
     {"set_translation", (PyCFunction)coupler_set_translation, METH_O, set_translation_doc},
+    {"set_mobility", (PyCFunction)coupler_set_mobility, METH_O, set_mobility_doc},
     {"drive", (PyCFunction)(void (*)(void))coupler_drive, METH_FASTCALL, drive_doc},
     {"motor_state", (PyCFunction)coupler_motor_state, METH_O, motor_state_doc},
     {"reset_motors", (PyCFunction)coupler_reset_motors, METH_NOARGS,
