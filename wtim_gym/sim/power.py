@@ -135,17 +135,21 @@ class PowerMeter:
         e_neg = np.asarray(returned, dtype=np.float64)
         if e_pos.shape != (self.n,) or e_neg.shape != (self.n,):
             raise ValueError(f"drawn and returned must have shape ({self.n},)")
-        if not (np.all(np.isfinite(e_pos)) and np.all(np.isfinite(e_neg))):
+        # scalar checks on the few motors: numpy's per-call overhead dominated an env step
+        lo_pos, hi_neg = min(e_pos.tolist(), default=0.0), max(e_neg.tolist(), default=0.0)
+        sum_pos, sum_neg = math.fsum(e_pos.tolist()), math.fsum(e_neg.tolist())
+        if not (math.isfinite(sum_pos) and math.isfinite(sum_neg)):
             raise ValueError("drawn and returned energies must be finite")
-        if np.any(e_pos < 0.0) or np.any(e_neg > 0.0):
+        if lo_pos < 0.0 or hi_neg > 0.0:
             raise ValueError("drawn energy must be >= 0 and returned energy <= 0")
         self.motor_energy += e_pos
         self.motor_energy_returned += e_neg
         if power is None:
-            pos, neg = float(e_pos.sum()) / dt, float(e_neg.sum()) / dt
+            pos, neg = sum_pos / dt, sum_neg / dt
         else:
-            pw = np.asarray(power, dtype=np.float64)
-            pos, neg = float(np.maximum(pw, 0.0).sum()), float(np.minimum(pw, 0.0).sum())
+            pw = np.asarray(power, dtype=np.float64).tolist()
+            pos = sum(v for v in pw if v > 0.0)
+            neg = sum(v for v in pw if v < 0.0)
         self.power = pos
         self.power_regen = pos + self.regen_efficiency * neg
         self._advance(dt, distance, dz)
