@@ -23,7 +23,8 @@ Examples::
         --out runs/eval/curves
 
 Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward command),
-``heuristic:<name>`` (a controller of :mod:`agents.heuristics`), or a path to an SB3 model
+``heuristic:<name>`` (a controller of :mod:`agents.heuristics`; ``heuristic:slip:cruise=0.6,
+slip_target=0.2`` sets its parameters), or a path to an SB3 model
 ``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
 ``best_vecnormalize.pkl`` for ``best_model.zip``, or ``vecnormalize.pkl``; or
 ``--vecnormalize``). A model trained with an ``env_wrapper`` (residual or set-point action,
@@ -198,19 +199,23 @@ def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
     return wrap_policy(policy, env, wrapper_spec(wrapper) if wrapper is not None else None)
 
 
-def _heuristic(name: str, env):
+def _heuristic(spec: str, env):
+    """``name`` or ``name:key=value,key=value`` (values parsed as YAML) of agents.heuristics."""
+    import yaml
+
+    from agents import heuristics
+
+    name, _, params = spec.partition(":")
+    kwargs = {}
+    for item in filter(None, params.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ValueError(f"heuristic:{spec}: parameters must be key=value, got {item!r}")
+        kwargs[key.strip()] = yaml.safe_load(value)
     try:
-        from agents import heuristics
-    except ImportError as exc:  # pragma: no cover - depends on H9's module being present
-        raise ValueError(f"heuristic:{name}: agents.heuristics is not available ({exc})") from None
-    for factory in ("make_policy", "make_heuristic", "get_policy"):
-        if hasattr(heuristics, factory):
-            return getattr(heuristics, factory)(name, env)
-    registry = getattr(heuristics, "HEURISTICS", None) or getattr(heuristics, "POLICIES", None)
-    if registry is not None and name in registry:
-        return registry[name](env)
-    raise ValueError(f"heuristic:{name}: unknown (agents.heuristics has "
-                     f"{sorted(registry) if registry else 'no registry'})")
+        return heuristics.make_policy(name, env, **kwargs)
+    except TypeError as exc:
+        raise ValueError(f"heuristic:{spec}: {exc}") from None
 
 
 def make_policy(spec: str, env, seed: int = 0):
@@ -586,7 +591,8 @@ def merge_results(paths: Sequence[str | Path], pool: Sequence[str] = ()) -> tupl
 
 # ---------------------------------------------------------------------------------- CLI
 def _parse_policy(spec: str) -> tuple[str, str]:
-    if "=" in spec and not Path(spec).exists():
+    head = spec.split("=", 1)[0]
+    if "=" in spec and ":" not in head and not Path(spec).exists():  # label=spec
         label, s = spec.split("=", 1)
         return label, s
     if spec.endswith(".zip"):
