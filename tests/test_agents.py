@@ -195,14 +195,15 @@ def test_pretrained_model_loads_and_acts(path):
     """Each shipped model loads with its VecNormalize statistics (the documented command) and
     drives its env deterministically."""
     pytest.importorskip("stable_baselines3")
-    from agents.evaluate import SB3Policy, make_env, run_episode
+    from agents.evaluate import SB3Policy, make_env, make_policy, run_episode
 
     meta = json.loads(path.with_suffix(".json").read_text())
     assert path.with_name(path.stem + "_vecnormalize.pkl").is_file()
-    pol = SB3Policy.load(path)
-    assert pol.normalize_obs is not None
+    assert SB3Policy.load(path).normalize_obs is not None
     env = make_env(meta["env_id"], SHORT)
+    pol = make_policy(str(path), env)  # the documented spec: wrapper from <stem>_config.json
     a = run_episode(env, pol, 1000, record=False)
     b = run_episode(env, pol, 1000, record=False)
     env.close()
     assert a["steps"] == SHORT["max_episode_steps"] and a["return"] == b["return"]
+    assert a["distance_made_good"] > 0.05  # it drives towards the goal from the first second

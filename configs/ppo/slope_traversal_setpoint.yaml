@@ -1,23 +1,25 @@
 # PPO over the slip controller's set-points for wtim_gym/SlopeTraversal-v0, rl_zoo3 format: every
-# control step the agent chooses the slip target (0.05-0.5) and the cruise speed (0.2-1.0 x
+# control step the agent chooses the slip target (0.1-0.45) and the cruise speed (0.5-1.0 x
 # nominal) of agents.heuristics.SlipControlPolicy, which drives the wheels (agents/setpoint.py).
 #   python -m agents.train --env wtim_gym/SlopeTraversal-v0 \
 #       --config configs/ppo/slope_traversal_setpoint.yaml --seed 0 --out runs/sppo_slope_s0
 #   python -m rl_zoo3.train --algo ppo --env wtim_gym/SlopeTraversal-v0 --gym-packages wtim_gym \
 #       --conf-file configs/ppo/slope_traversal_setpoint.yaml   (from the repository root)
 # gamma 0.995 for 20 Hz episodes of ~200 steps to the goal; the energy weight of the training
-# reward is raised (w_energy 5: among successful climbs the default reward differs by < 1 unit
-# of ~13) so that the gradient sees energy; evaluation uses the default env.
+# reward is doubled (among successful climbs the default reward differs by < 1 unit of ~13);
+# with w_energy 5 and a cruise range down to 0.2 the agent learned to crawl and was stopped by
+# the stuck rule (success 80 % -> 0 % in 30k steps), hence the narrower ranges: slip target
+# 0.1-0.45, cruise 0.5-1.0 x nominal. Evaluation uses the default env.
 wtim_gym/SlopeTraversal-v0:
   n_envs: 2
   n_timesteps: !!float 1.5e5
   policy: 'MlpPolicy'
   env_wrapper:
     - agents.setpoint.SetpointActionWrapper:
-        slip_range: [0.05, 0.5]
-        cruise_range: [0.2, 1.0]
+        slip_range: [0.1, 0.45]
+        cruise_range: [0.5, 1.0]
   env_kwargs:
-    reward: {w_progress: 1.0, w_energy: 5.0, w_success: 10.0, w_fail: 10.0}
+    reward: {w_progress: 1.0, w_energy: 2.0, w_success: 10.0, w_fail: 10.0}
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
   n_steps: 512
   batch_size: 128
