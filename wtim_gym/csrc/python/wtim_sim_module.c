@@ -805,15 +805,26 @@ static PyObject* coupler_set_motors(Coupler* self, PyObject* arg) {
  * to the voltage and current limits at the present speed.  For (D + Ds) dt / J
  * -> 0 this is the explicit MotorBank step.  Current, voltage and power are those of the
  * applied torque.  J = 0 gives the explicit step. */
+/* Options of the planar evaluations behind the implicit steps' slopes: no side walls and at
+ * most 2 points (Gauss) / intervals (Simpson) per theta segment.  The slopes are secants, the
+ * difference of two evaluations with the same rule, so the rule's error cancels to first order;
+ * they set only the implicit corrections, never the explicit forces (compute()'s, at the
+ * user's options).  Halves the cost of the 2-6 planar evaluations per wheel and step. */
+static wtimOptions slope_options(const Coupler* self) {
+  wtimOptions o = self->opt;
+  o.side_walls = 0;
+  if (o.n_theta > 2) o.n_theta = 2;
+  return o;
+}
+
 /* Secant slope -d(soil torque about the axle)/d(spin) of wheel wi over the spin change dw
  * (signed), from its planar state; 0 if unknown or negative. */
 static double soil_slope(Coupler* self, int wi, double dw) {
-  wtimOptions o2 = self->opt;
+  const wtimOptions o2 = slope_options(self);
   wtimState st;
   wtimResult r0, r1;
   double d;
   if (!self->have_state || !self->planar_ok[wi]) return 0.0;
-  o2.side_walls = 0;
   st = self->planar[wi];
   if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r0, NULL) !=
       WTIM_OK)
@@ -896,7 +907,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   const double m = T[0];
   const double* a = self->buf + 3 * self->n + 3 * wi;
   double* C = self->corr + 6 * wi;
-  wtimOptions o2 = self->opt;
+  const wtimOptions o2 = slope_options(self);
   wtimState st;
   wtimResult r0, r1, r2;
   double vx, Fx, G, dv0, dw0, dvs, dws, a11, a12, b21, b22, A00, A01, A10, A11, det, dv, dw, dF,
@@ -908,7 +919,6 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
     self->trn[3 * wi + 2] = 0.0;
     return 0;
   }
-  o2.side_walls = 0;
   st = self->planar[wi];
   vx = st.v[0];
   /* at cruise (travel and rim speed both above 0.2 m/s) the soil's slopes against travel are
@@ -1124,8 +1134,7 @@ static void mobility_step(Coupler* self, const double* wspeed, const double* cmd
   const double* W = self->mob;
   double* dyp = b + m; /* the first pass's solution */
   int i, j, k, pass, have = self->mob_have_hist;
-  wtimOptions o2 = self->opt;
-  o2.side_walls = 0;
+  const wtimOptions o2 = slope_options(self);
   for (i = 0; i < n; i++) {
     double* C = self->corr + 6 * i;
     for (k = 0; k < 6; k++) C[k] = 0.0;
