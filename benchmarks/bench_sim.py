@@ -55,9 +55,9 @@ class _TimedCoupler:
         self.t_compute = self.t_deform = self.t_drive = 0.0
         self.calls = 0
 
-    def compute(self, states):
+    def compute(self, states, *want_tuples):
         t0 = time.perf_counter()
-        out = self._inner.compute(states)
+        out = self._inner.compute(states, *want_tuples)
         self.t_compute += time.perf_counter() - t0
         self.calls += 1
         return out
@@ -68,9 +68,9 @@ class _TimedCoupler:
         self.t_deform += time.perf_counter() - t0
         return out
 
-    def drive(self, js, cmd, mode, dt):
+    def drive(self, js, cmd, mode, dt, *com):
         t0 = time.perf_counter()
-        out = self._inner.drive(js, cmd, mode, dt)
+        out = self._inner.drive(js, cmd, mode, dt, *com)
         self.t_drive += time.perf_counter() - t0
         return out
 
