@@ -26,17 +26,17 @@ static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
   if (hf < 0.0) hf = 0.0;
   g->hf = hf;
   g->ctf = 1.0 - hf / c->r;
-  g->tf = acos(wtim__clamp(g->ctf, -1.0, 1.0));
-  g->stf = sin(g->tf);
+  g->tf = wtim__acos(g->ctf);
+  g->stf = sqrt((1.0 - g->ctf) * (1.0 + g->ctf)); /* sin(tf), tf in [0, pi/2] */
   if (o->exit_model == WTIM_EXIT_LINEAR) {
     g->tr = c->bfac * g->tf;
   } else {
-    g->tr = -acos(wtim__clamp(1.0 - c->lam * hf / c->r, -1.0, 1.0));
+    g->tr = -wtim__acos(1.0 - c->lam * hf / c->r);
   }
   g->tm = c->am * g->tf;
   if (c->hg > 0.0 && hf > c->hg) {
     g->ctfca = (c->r - hf) / c->r0;
-    g->tfca = acos(wtim__clamp(g->ctfca, -1.0, 1.0));
+    g->tfca = wtim__acos(g->ctfca);
   } else {
     g->ctfca = 1.0;
     g->tfca = 0.0;
@@ -119,6 +119,27 @@ static void pow_stress(double* v, int m, double C, double n) {
   }
 }
 
+/* Stages 1-4 for m nodes at angles th with weights wq: sin/cos of every angle by the series (all
+ * lie in [-pi/2, pi/2]), the normal stress from the base angles ang (tip) and angca (concave
+ * portion, where caw > 0), then shear and the sums. */
+static void line_nodes(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, const double* th,
+                       const double* wq, const double* ang, const double* angca,
+                       const double* caw) {
+  const double mu = c->wheel->mu;
+  double st[LINE_CHUNK], ct[LINE_CHUNK], sig[LINE_CHUNK], sca[LINE_CHUNK];
+  int j;
+  for (j = 0; j < m; j++) wtim__sincos_series(th[j], &st[j], &ct[j]);
+  for (j = 0; j < m; j++) sig[j] = wtim__cos_series(ang[j]) - g->ctf;
+  /* equivalent normal stress, eq. (33) */
+  pow_stress(sig, m, c->ctip, c->n);
+  if (c->hg > 0.0) {
+    for (j = 0; j < m; j++) sca[j] = caw[j] > 0.0 ? wtim__cos_series(angca[j]) - g->ctfca : 0.0;
+    pow_stress(sca, m, c->cca, c->n);
+    for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
+  }
+  line_chunk(c, g, L, m, th, wq, st, ct, sig);
+}
+
 /* Line integral over theta at lateral position y; adds weight * (integrand) into F, M. */
 static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double M[3]) {
   const wtimOptions* o = c->opt;
@@ -132,8 +153,7 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
   lineGeom g;
   wtimRule rule;
   lineCtx L;
-  double th[LINE_CHUNK], wq[LINE_CHUNK], st[LINE_CHUNK], ct[LINE_CHUNK], sig[LINE_CHUNK],
-      sca[LINE_CHUNK];
+  double th[LINE_CHUNK], wq[LINE_CHUNK];
 
   line_geometry(c, y, &g);
   if (!(g.hf > 0.0)) return;
@@ -153,10 +173,9 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
     for (k = 0; k < nr; k++) np = wtim__add_break(pts, np, roots[k]);
   }
   {
-    /* lateral shear rate vjl = vy + wz r sin + wx r cos changes sign here */
-    double roots[2];
-    const int nr = wtim__sincos_roots(wz * r, wx * r, -vy, g.tr, g.tf, roots);
-    for (k = 0; k < nr; k++) np = wtim__add_break(pts, np, roots[k]);
+    /* lateral shear rate vjl = vy + wz r sin + wx r cos changes sign here (its zeros do not
+     * depend on y: solved once per wheel) */
+    for (k = 0; k < c->nlat; k++) np = wtim__add_break(pts, np, c->lat[k]);
   }
 
   L.A = A;
@@ -173,102 +192,34 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
     /* theta_eq of the rear region (eq. 18) is affine in theta: teq = tf - (theta - tr) q */
     const double q = g.tm > g.tr ? (g.tf - g.tm) / (g.tm - g.tr) : 0.0;
     const double qca = g.tmca > g.tr ? (g.tfca - g.tmca) / (g.tmca - g.tr) : 0.0;
-    const double mu = c->wheel->mu;
+    double ang[LINE_CHUNK], angca[LINE_CHUNK], caw[LINE_CHUNK];
     for (k = 0; k + 1 < np; k++) {
       const double seg0 = pts[k], seg1 = pts[k + 1];
       const double hp = (seg1 - seg0) / (double)o->panels;
       if (!(hp > 0.0)) continue;
       for (p = 0; p < o->panels; p++) {
         const double mid = seg0 + (p + 0.5) * hp, half = 0.5 * hp;
-        /* every node's sin/cos by angle addition from the piece midpoint; the piece lies on one
-         * side of each stress kink (they are breakpoints), so the branch of eq. (16/18) and of
-         * the concave region is the midpoint's */
+        /* the piece lies on one side of each stress kink (they are breakpoints), so the branch
+         * of eq. (16/18) and of the concave region is the midpoint's */
         const int rear = mid < g.tm, ca = grousers && g.tfca > 0.0 && mid <= g.tfca;
         const int rear_ca = ca && mid < g.tmca;
-        double sm, cm, sq = 0.0, cq = 1.0, sqc = 0.0, cqc = 1.0;
-        double su_[WTIM_MAX_QUAD], cu_[WTIM_MAX_QUAD], sq_[WTIM_MAX_QUAD], cq_[WTIM_MAX_QUAD];
-        sm = sin(mid);
-        cm = cos(mid);
-        if (rear) {
-          const double te = g.tf - (mid - g.tr) * q;
-          sq = sin(te);
-          cq = cos(te);
-        }
-        if (rear_ca) {
-          const double te = g.tfca - (mid - g.tr) * qca;
-          sqc = sin(te);
-          cqc = cos(te);
-        }
         for (i = 0; i < rule.n; i++) {
-          const double u = half * wtim__rule_x(&rule, i);
-          /* the rule is symmetric: node n-1-i mirrors node i (sin odd, cos even) */
-          const int mirror = rule.n <= WTIM_MAX_QUAD && i >= (rule.n + 1) / 2;
-          double su, cu;
-          if (mirror) {
-            su = -su_[rule.n - 1 - i];
-            cu = cu_[rule.n - 1 - i];
-          } else {
-            wtim__sincos_small(u, &su, &cu);
-            if (rule.n <= WTIM_MAX_QUAD) {
-              su_[i] = su;
-              cu_[i] = cu;
-            }
-          }
-          th[m] = mid + u;
+          const double t = mid + half * wtim__rule_x(&rule, i);
+          th[m] = t;
           wq[m] = half * wtim__rule_w(&rule, i);
-          st[m] = sm * cu + cm * su;
-          ct[m] = cm * cu - sm * su;
-          /* base of the normal stress, eq. (16, 18): cos(theta or theta_eq) - cos(theta_f) */
-          if (rear) {
-            double s2, c2;
-            if (mirror) {
-              s2 = -sq_[rule.n - 1 - i];
-              c2 = cq_[rule.n - 1 - i];
-            } else {
-              wtim__sincos_small(q * u, &s2, &c2);
-              if (rule.n <= WTIM_MAX_QUAD) {
-                sq_[i] = s2;
-                cq_[i] = c2;
-              }
-            }
-            sig[m] = cq * c2 + sq * s2 - g.ctf; /* cos(teq_mid - q u) - cos tf */
-          } else {
-            sig[m] = ct[m] - g.ctf;
-          }
-          if (grousers) {
-            if (!ca) {
-              sca[m] = 0.0;
-            } else if (rear_ca) {
-              double s2, c2;
-              wtim__sincos_small(qca * u, &s2, &c2);
-              sca[m] = cqc * c2 + sqc * s2 - g.ctfca;
-            } else {
-              sca[m] = ct[m] - g.ctfca;
-            }
-          }
+          /* the angle whose cosine, less cos(theta_f), is the base of the normal stress
+           * (eq. 16, 18): theta in front of theta_m, theta_eq behind it */
+          ang[m] = rear ? g.tf - (t - g.tr) * q : t;
+          angca[m] = rear_ca ? g.tfca - (t - g.tr) * qca : t;
+          caw[m] = ca ? 1.0 : 0.0;
           if (++m == LINE_CHUNK) {
-            /* equivalent normal stress, eq. (33) */
-            pow_stress(sig, m, c->ctip, c->n);
-            if (grousers) {
-              int j;
-              pow_stress(sca, m, c->cca, c->n);
-              for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
-            }
-            line_chunk(c, &g, &L, m, th, wq, st, ct, sig);
+            line_nodes(c, &g, &L, m, th, wq, ang, angca, caw);
             m = 0;
           }
         }
       }
     }
-    if (m > 0) {
-      pow_stress(sig, m, c->ctip, c->n);
-      if (grousers) {
-        int j;
-        pow_stress(sca, m, c->cca, c->n);
-        for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
-      }
-      line_chunk(c, &g, &L, m, th, wq, st, ct, sig);
-    }
+    if (m > 0) line_nodes(c, &g, &L, m, th, wq, ang, angca, caw);
   }
   /* eq. (35, 36): dA = r dtheta dy, point (r sin, y, -r cos) */
   F[0] += wgt * r * L.Sx;
@@ -283,6 +234,8 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
                     double* th_m) {
   const double hb = 0.5 * c->b;
   lineGeom g0;
+  c->nlat = wtim__sincos_roots(c->w[2] * c->r, c->w[0] * c->r, -c->v[1], -M_PI / 2, M_PI / 2,
+                               c->lat);
   line_geometry(c, 0.0, &g0);
   *th_f = g0.hf > 0.0 ? g0.tf : 0.0;
   *th_r = g0.hf > 0.0 ? g0.tr : 0.0;
@@ -314,9 +267,8 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
       /* Also at the zeros theta* of the lateral rate vjl = vy + wz r sin + wx r cos (they do not
        * depend on y): where vjt vanishes there too, the shear velocity is zero at a point and
        * the isotropic shear direction turns through 360 deg around it. */
-      double lat[2];
-      const int nlat = wtim__sincos_roots(c->w[2] * c->r, c->w[0] * c->r, -c->v[1], -M_PI / 2,
-                                          M_PI / 2, lat);
+      const double* lat = c->lat;
+      const int nlat = c->nlat;
       for (k = 0; k < 3 + nlat; k++) {
         double yk = 0.0;
         int it, ok = 0;
@@ -329,8 +281,7 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
             tb = lat[k - 3];
           else
             tb = k == 1 ? 0.0 : (gk.hf > 0.0 ? (k == 0 ? gk.tr : gk.tf) : 0.0);
-          st = sin(tb);
-          ct = cos(tb);
+          wtim__sincos_small(tb, &st, &ct);
           den = c->w[2] * ct - c->w[0] * st;
           ok = den != 0.0;
           if (!ok) break;

@@ -68,6 +68,25 @@ static inline void wtim__sincos_small(double u, double* s, double* c) {
        z * 4.1103176233121648e-19)))))))));
 }
 
+/* sin and cos of |x| <= 1.6 by the series of wtim__sincos_small, without its fallback: plain
+ * arithmetic, so that loops over integration nodes vectorise.  Callers guarantee the range
+ * (node angles and theta_eq lie in [-pi/2, pi/2]). */
+static inline double wtim__cos_series(double u) {
+  const double z = u * u;
+  return 1.0 + z * (-0.5 + z * (4.1666666666666664e-02 + z * (-1.3888888888888889e-03 +
+       z * (2.4801587301587302e-05 + z * (-2.7557319223985888e-07 + z * (2.0876756987868100e-09 +
+       z * (-1.1470745597729725e-11 + z * (4.7794773323873853e-14 + z * (-1.5619206968586225e-16 +
+       z * 4.1103176233121648e-19)))))))));
+}
+static inline void wtim__sincos_series(double u, double* s, double* c) {
+  const double z = u * u;
+  *s = u * (1.0 + z * (-1.6666666666666666e-01 + z * (8.3333333333333333e-03 +
+       z * (-1.9841269841269841e-04 + z * (2.7557319223985893e-06 + z * (-2.5052108385441720e-08 +
+       z * (1.6059043836821613e-10 + z * (-7.6471637318198164e-13 + z * (2.8114572543455206e-15 +
+       z * -8.2206352466243297e-18)))))))));
+  *c = wtim__cos_series(u);
+}
+
 /* exp(x) to about 2 ulp (5e-16 relative measured over [-708, 709]): x = k ln2 + t, |t| <= ln2/2,
  * degree-12 Taylor polynomial of exp(t) (truncation < 1.7e-16), times 2^k built in the exponent
  * bits.  Plain IEEE arithmetic without tables or calls, so that loops over integration nodes can
@@ -93,6 +112,39 @@ static inline double wtim__exp(double x) {
   bits = (bits - UINT64_C(0x4338000000000000) + 1023u) << 52;
   memcpy(&sc, &bits, sizeof sc);
   return p * sc;
+}
+
+/* fdlibm's rational kernel: asin(t) = t + t R(t^2) for |t| <= 0.5. */
+static inline double wtim__asin_R(double z) {
+  const double pS0 = 1.66666666666666657415e-01, pS1 = -3.25565818622400915405e-01,
+               pS2 = 2.01212532134862925881e-01, pS3 = -4.00555345006794114027e-02,
+               pS4 = 7.91534994289814532176e-04, pS5 = 3.47933107596021167570e-05,
+               qS1 = -2.40339491173441421878e+00, qS2 = 2.02094576023350569471e+00,
+               qS3 = -6.88283971605453293030e-01, qS4 = 7.70381505559019352791e-02;
+  return z * (pS0 + z * (pS1 + z * (pS2 + z * (pS3 + z * (pS4 + z * pS5))))) /
+         (1.0 + z * (qS1 + z * (qS2 + z * (qS3 + z * qS4))));
+}
+/* asin(x) for |x| <= 0.5, to about 1 ulp. */
+static inline double wtim__asin_small(double x) { return x + x * wtim__asin_R(x * x); }
+
+/* acos(x) for x in [-1, 1] to about 1 ulp (measured 2.2e-16 relative against libm over
+ * [-1, 1]): the asin kernel on |x| <= 0.5, and acos(x) = 2 asin(sqrt((1 - |x|)/2)) (pi minus it
+ * for x < 0) beyond; branch-free so that loops over integration points vectorise.  x outside
+ * [-1, 1] is clamped; NaN propagates. */
+static inline double wtim__acos(double x) {
+  const double pio2 = 1.57079632679489655800e+00, pi = 3.14159265358979311600e+00;
+  const double pio2_lo = 6.12323399573676603587e-17;
+  double ax, z, t, as, big_r, small_r;
+  int big;
+  x = x < -1.0 ? -1.0 : (x > 1.0 ? 1.0 : x);
+  ax = fabs(x);
+  big = ax > 0.5;
+  z = big ? 0.5 * (1.0 - ax) : x * x;
+  t = big ? sqrt(z) : x;
+  as = t + t * wtim__asin_R(z); /* asin(t) */
+  big_r = x < 0.0 ? pi - 2.0 * as : 2.0 * as;
+  small_r = pio2 - (as - pio2_lo);
+  return big ? big_r : small_r;
 }
 
 /* Shear stress-displacement law value tau/tau_max for displacement magnitude j >= 0. */
@@ -124,6 +176,8 @@ typedef struct wtimCtx_ {
   double tanphi;                      /* tan(phi)                                              */
   double kp;                          /* tan(45 deg + phi/2), passive earth pressure factor    */
   double omega;                       /* divisor of the shear displacement                     */
+  double lat[2];                      /* zeros in (-pi/2, pi/2) of the lateral shear rate      */
+  int nlat;                           /* vy + wz r sin + wx r cos (independent of y): count    */
   int flags;
 } wtimCtx;
 

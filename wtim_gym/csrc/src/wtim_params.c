@@ -258,7 +258,38 @@ void wtim__rule(int kind, int n, wtimRule* q) {
   }
 }
 
+/* Roots of a sin t + b cos t = c on a half circle (lo, hi) within [-pi/2, pi/2] (all the
+ * library's intervals: theta_r..theta_f, the side face's -tmax..tmax): the line a x + b y = c
+ * meets the unit circle at (x, y) = (a c -+ b sqrt(D), b c +- a sqrt(D)) / (a^2 + b^2),
+ * D = a^2 + b^2 - c^2, and t = atan2(x, y) for y > 0, by the inline asin/acos kernels. */
+static int roots_half_circle(double a, double b, double c, double lo, double hi, double out[2]) {
+  const double R2 = a * a + b * b, D = R2 - c * c;
+  double sD, iR2, t[2];
+  int j, m = 0;
+  if (!(R2 > 0.0) || !(D > 0.0)) return 0;
+  sD = sqrt(D);
+  iR2 = 1.0 / R2;
+  for (j = 0; j < 2; j++) {
+    const double sg = j ? -1.0 : 1.0;
+    const double x = (a * c - sg * b * sD) * iR2, y = (b * c + sg * a * sD) * iR2;
+    double tt;
+    if (!(y > 0.0)) continue;
+    /* the better conditioned of asin(x), +-acos(y) */
+    tt = fabs(x) <= 0.5 ? wtim__asin_small(x) : (x > 0.0 ? wtim__acos(y) : -wtim__acos(y));
+    if (tt > lo && tt < hi) t[m++] = tt;
+  }
+  if (m == 2 && fabs(t[0] - t[1]) < 1e-14) m = 1;
+  if (m == 2 && t[0] > t[1]) {
+    out[0] = t[1];
+    out[1] = t[0];
+  } else {
+    for (j = 0; j < m; j++) out[j] = t[j];
+  }
+  return m;
+}
+
 int wtim__sincos_roots(double a, double b, double c, double lo, double hi, double out[2]) {
+  if (lo >= -0.5 * M_PI && hi <= 0.5 * M_PI) return roots_half_circle(a, b, c, lo, hi, out);
   /* a sin t + b cos t = R sin(t + p), R = hypot(a, b), p = atan2(b, a). */
   const double R = hypot(a, b);
   int k, m = 0;

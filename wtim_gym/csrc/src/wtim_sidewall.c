@@ -46,7 +46,7 @@ static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[
     cte[i] = wtim__clamp(d / P->rs[i], -1.0, 1.0); /* this radius's entry angle te */
     ste[i] = sqrt(1.0 - cte[i] * cte[i]);
   }
-  for (i = 0; i < m; i++) te[i] = acos(cte[i]);
+  for (i = 0; i < m; i++) te[i] = wtim__acos(cte[i]);
   for (i = 0; i < m; i++) {
     const double th = P->th[i], st = P->st[i], ct = P->ct[i], rs = P->rs[i];
     /* compression displacement since entry, positive into the soil; mobilised pressure */
@@ -117,7 +117,7 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
       1e-6 * (fabs(c->v[0]) + fabs(c->w[1]) * r) + 1e-12)
     return;
 
-  tmax = acos(wtim__clamp((r - hf) / r, -1.0, 1.0));
+  tmax = wtim__acos((r - hf) / r);
   if (!(tmax > 0.0)) return;
   pts[0] = -tmax;
   pts[1] = tmax;
@@ -128,7 +128,7 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
     if (wz != 0.0 && r - hf > 0.0) /* rs* = (r - hf)/cos: (r - hf)(wz tan + wx) = -vy */
       np = wtim__add_break(pts, np, atan((-vy / (r - hf) - wx) / wz));
     if (c->hg > 0.0 && hf > c->hg) {
-      const double tg = acos(wtim__clamp((r - hf) / (r - c->hg), -1.0, 1.0));
+      const double tg = wtim__acos((r - hf) / (r - c->hg));
       np = wtim__add_break(pts, np, -tg);
       np = wtim__add_break(pts, np, tg);
       m = wtim__sincos_roots(wz * (r - c->hg), wx * (r - c->hg), -vy, -tmax, tmax, roots);
@@ -156,7 +156,8 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
     if (!(hp > 0.0)) continue;
     for (p = 0; p < o->panels; p++) {
       const double mid = pts[q] + (p + 0.5) * hp, half = 0.5 * hp;
-      const double sm = sin(mid), cm = cos(mid);
+      double sm, cm;
+      wtim__sincos_small(mid, &sm, &cm); /* |mid| <= pi/2 */
       for (i = 0; i < rt.n; i++) {
         const double u = half * wtim__rule_x(&rt, i);
         const double th = mid + u;
