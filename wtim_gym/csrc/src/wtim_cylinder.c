@@ -115,7 +115,12 @@ static void pow_stress(double* v, int m, double C, double n) {
   if (n == 1.0) {
     for (i = 0; i < m; i++) v[i] = v[i] > 0.0 ? C * v[i] : 0.0;
   } else {
-    for (i = 0; i < m; i++) v[i] = v[i] > 0.0 ? C * wtim__exp(n * log(v[i])) : 0.0;
+    /* bases below 1e-300 (never normal stresses of any size) give 0: wtim__log needs normal x */
+    for (i = 0; i < m; i++) {
+      const int pos = v[i] > 1e-300;
+      const double p = C * wtim__exp(n * wtim__log(pos ? v[i] : 1.0));
+      v[i] = pos ? p : 0.0;
+    }
   }
 }
 
@@ -272,20 +277,28 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
       for (k = 0; k < 3 + nlat; k++) {
         double yk = 0.0;
         int it, ok = 0;
-        /* on a side slope theta_f, theta_r depend on y: refine the crossing twice */
-        for (it = 0; it < (c->tan_a != 0.0 && k != 1 && k < 3 ? 3 : 1); it++) {
-          lineGeom gk;
-          double tb, st, ct, den;
-          line_geometry(c, yk, &gk);
-          if (k >= 3)
+        /* on a side slope theta_f, theta_r depend on y: refine the crossing twice (stopping
+         * early at a fixed point; the first pass is at y = 0, whose geometry is g0) */
+        const int nit = c->tan_a != 0.0 && k != 1 && k < 3 ? 3 : 1;
+        for (it = 0; it < nit; it++) {
+          double tb, st, ct, den, ynew;
+          if (k >= 3) {
             tb = lat[k - 3];
-          else
-            tb = k == 1 ? 0.0 : (gk.hf > 0.0 ? (k == 0 ? gk.tr : gk.tf) : 0.0);
+          } else if (k == 1) {
+            tb = 0.0;
+          } else {
+            lineGeom gk;
+            if (it > 0) line_geometry(c, yk, &gk);
+            else gk = g0;
+            tb = gk.hf > 0.0 ? (k == 0 ? gk.tr : gk.tf) : 0.0;
+          }
           wtim__sincos_small(tb, &st, &ct);
           den = c->w[2] * ct - c->w[0] * st;
           ok = den != 0.0;
           if (!ok) break;
-          yk = wtim__clamp((c->v[2] * st + c->v[0] * ct - c->w[1] * c->r) / den, -hb, hb);
+          ynew = wtim__clamp((c->v[2] * st + c->v[0] * ct - c->w[1] * c->r) / den, -hb, hb);
+          if (it > 0 && ynew == yk) break;
+          yk = ynew;
         }
         if (ok) ny = wtim__add_break(ys, ny, yk);
       }

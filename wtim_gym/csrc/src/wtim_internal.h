@@ -68,22 +68,23 @@ static inline void wtim__sincos_small(double u, double* s, double* c) {
        z * 4.1103176233121648e-19)))))))));
 }
 
-/* sin and cos of |x| <= 1.6 by the series of wtim__sincos_small, without its fallback: plain
- * arithmetic, so that loops over integration nodes vectorise.  Callers guarantee the range
- * (node angles and theta_eq lie in [-pi/2, pi/2]). */
+/* sin and cos of |u| <= 1.6 by near-minimax polynomials (Chebyshev fits on u^2 in [0, 1.6^2]:
+ * sin u = u P(u^2), error 1.6e-16 relative; cos u = Q(u^2), 5.6e-18 absolute), without a range
+ * check or fallback: plain arithmetic, so that loops over integration nodes vectorise.  Callers
+ * guarantee the range (node angles and theta_eq lie in [-pi/2, pi/2]). */
 static inline double wtim__cos_series(double u) {
   const double z = u * u;
-  return 1.0 + z * (-0.5 + z * (4.1666666666666664e-02 + z * (-1.3888888888888889e-03 +
-       z * (2.4801587301587302e-05 + z * (-2.7557319223985888e-07 + z * (2.0876756987868100e-09 +
-       z * (-1.1470745597729725e-11 + z * (4.7794773323873853e-14 + z * (-1.5619206968586225e-16 +
-       z * 4.1103176233121648e-19)))))))));
+  return 0.99999999999999999442 + z * (-0.4999999999999996479 + z * (0.041666666666663006932 +
+         z * (-0.0013888888888742407469 + z * (0.000024801587272210803856 +
+         z * (-2.7557315913398374129e-7 + z * (2.087653769578942589e-9 +
+         z * (-1.1462269529183205813e-11 + z * 4.6022772982619620227e-14)))))));
 }
 static inline void wtim__sincos_series(double u, double* s, double* c) {
   const double z = u * u;
-  *s = u * (1.0 + z * (-1.6666666666666666e-01 + z * (8.3333333333333333e-03 +
-       z * (-1.9841269841269841e-04 + z * (2.7557319223985893e-06 + z * (-2.5052108385441720e-08 +
-       z * (1.6059043836821613e-10 + z * (-7.6471637318198164e-13 + z * (2.8114572543455206e-15 +
-       z * -8.2206352466243297e-18)))))))));
+  *s = u * (0.99999999999999984346 + z * (-0.1666666666666588578 + z * (0.0083333333332694092482 +
+       z * (-0.00019841269821329392519 + z * (2.7557316168214213133e-6 +
+       z * (-2.5051853932025066147e-8 + z * (1.6047291560491033094e-10 +
+       z * -7.3636699281783753604e-13)))))));
   *c = wtim__cos_series(u);
 }
 
@@ -145,6 +146,36 @@ static inline double wtim__acos(double x) {
   big_r = x < 0.0 ? pi - 2.0 * as : 2.0 * as;
   small_r = pio2 - (as - pio2_lo);
   return big ? big_r : small_r;
+}
+
+/* log(x) for normal positive x to about 1 ulp (fdlibm's e_log: x = 2^k (1 + f),
+ * sqrt(2)/2 <= 1 + f < sqrt(2), log(1 + f) = f - f^2/2 + s (f^2/2 + R(s^2)), s = f / (2 + f)),
+ * branch-free so that loops over integration nodes vectorise.  Callers pass x > 0 and finite
+ * and not subnormal (stress bases cos - cos(theta_f) > 0; others may return garbage). */
+static inline double wtim__log(double x) {
+  const double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
+  const double Lg1 = 6.666666666666735130e-01, Lg2 = 3.999999999940941908e-01,
+               Lg3 = 2.857142874366239149e-01, Lg4 = 2.222219843214978396e-01,
+               Lg5 = 1.818357216161805012e-01, Lg6 = 1.531383769920937332e-01,
+               Lg7 = 1.479819860511658591e-01;
+  uint64_t bits, mb, eb;
+  double m, f, s, z, w, R, hfsq, dk;
+  memcpy(&bits, &x, sizeof bits);
+  /* shift the mantissa range to [sqrt(2)/2, sqrt(2)): add (1 - sqrt(2)/2) worth of mantissa */
+  mb = bits + (UINT64_C(0x3ff0000000000000) - UINT64_C(0x3fe6a09e667f3bcd));
+  /* the biased exponent as a double without an integer conversion: 2^52 + e, less 2^52 */
+  eb = (mb >> 52) | UINT64_C(0x4330000000000000);
+  memcpy(&dk, &eb, sizeof dk);
+  dk -= 4503599627370496.0 + 1023.0;
+  mb = (mb & UINT64_C(0x000fffffffffffff)) + UINT64_C(0x3fe6a09e667f3bcd);
+  memcpy(&m, &mb, sizeof m);
+  f = m - 1.0;
+  s = f / (2.0 + f);
+  z = s * s;
+  w = z * z;
+  R = z * (Lg1 + w * (Lg3 + w * (Lg5 + w * Lg7))) + w * (Lg2 + w * (Lg4 + w * Lg6));
+  hfsq = 0.5 * f * f;
+  return dk * ln2_hi - ((hfsq - (s * (hfsq + R) + dk * ln2_lo)) - f);
 }
 
 /* Shear stress-displacement law value tau/tau_max for displacement magnitude j >= 0. */

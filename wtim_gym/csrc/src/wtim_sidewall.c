@@ -165,8 +165,8 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
         double su, cu, ct, st;
         double rb[5];
         int nb = 2, b, a;
-        /* sin/cos by angle addition from the piece midpoint */
-        wtim__sincos_small(u, &su, &cu);
+        /* sin/cos by angle addition from the piece midpoint (|u| <= pi/2: the series) */
+        wtim__sincos_series(u, &su, &cu);
         st = sm * cu + cm * su;
         ct = cm * cu - sm * su;
         rb[0] = (r - hf) / ct;
@@ -182,10 +182,11 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
           const double rmid = 0.5 * (rb[b] + rb[b + 1]), rhalf = 0.5 * (rb[b + 1] - rb[b]);
           const double fac = (c->hg > 0.0 && rmid > r - c->hg) ? c->wheel->mu : 1.0;
           if (!(rhalf > 0.0) || fac == 0.0) continue;
+          /* only where the face moves into the soil (eq. 37): the compression rate is linear in
+           * rs and its zero -vy / den is a breakpoint, so the piece's midpoint decides */
+          if (!(sg * (vy + (wz * st + wx * ct) * rmid) > 0.0)) continue;
           for (a = 0; a < rr.n; a++) {
             const double rs = rmid + rhalf * rr.gx[a];
-            /* only where the face moves into the soil (eq. 37) */
-            if (!(sg * (vy + wz * rs * st + wx * rs * ct) > 0.0)) continue;
             P.st[P.m] = st;
             P.ct[P.m] = ct;
             P.th[P.m] = th;
