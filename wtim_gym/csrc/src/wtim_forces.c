@@ -125,8 +125,15 @@ static wtimStatus eval_oriented(const wtimSoil* soil, const wtimWheel* wheel, co
   return WTIM_OK;
 }
 
-wtimStatus wtim_forces(const wtimSoil* soil, const wtimWheel* wheel, const wtimOptions* opt,
-                       const wtimState* state, wtimResult* out, wtimError* err) {
+/* Bits of `checked` in forces(): parameters the caller has already validated. */
+#define CHECKED_OPTIONS 1
+#define CHECKED_SOIL 2
+#define CHECKED_WHEEL 4
+
+#define BATCH_CACHE 8
+
+static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wtimOptions* opt,
+                         const wtimState* state, wtimResult* out, wtimError* err, int checked) {
   wtimStatus st;
   double nn, ny, nz, wfwd;
   int i;
@@ -134,16 +141,17 @@ wtimStatus wtim_forces(const wtimSoil* soil, const wtimWheel* wheel, const wtimO
   memset(out, 0, sizeof(*out));
   if (!soil || !wheel || !opt || !state)
     return wtim__fail(err, WTIM_ERR_NULL, "soil, wheel, options and state must not be NULL");
-  if ((st = wtim_options_check(opt, err)) != WTIM_OK) return st;
-  if ((st = wtim_soil_check(soil, opt, err)) != WTIM_OK) return st;
-  if ((st = wtim_wheel_check(wheel, err)) != WTIM_OK) return st;
+  if (!(checked & CHECKED_OPTIONS) && (st = wtim_options_check(opt, err)) != WTIM_OK) return st;
+  if (!(checked & CHECKED_SOIL) && (st = wtim_soil_check(soil, opt, err)) != WTIM_OK) return st;
+  if (!(checked & CHECKED_WHEEL) && (st = wtim_wheel_check(wheel, err)) != WTIM_OK) return st;
   if ((st = wtim_state_check(state, err)) != WTIM_OK) return st;
 
   nn = sqrt(state->normal[0] * state->normal[0] + state->normal[1] * state->normal[1] +
             state->normal[2] * state->normal[2]);
   ny = state->normal[1] / nn;
   nz = state->normal[2] / nn;
-  out->slip_angle = atan2(state->v[1], fabs(state->v[0]));
+  out->slip_angle = fabs(state->v[0]) > 0.0 ? wtim__atan_right(state->v[1], fabs(state->v[0]))
+                                           : atan2(state->v[1], fabs(state->v[0]));
   if (nz < WTIM__MIN_NORMAL_Z) {
     int skid;
     out->slip = slip_ratio(state->v[0], state->w[1] * wheel->r,
@@ -208,22 +216,50 @@ wtimStatus wtim_forces(const wtimSoil* soil, const wtimWheel* wheel, const wtimO
   return WTIM_OK;
 }
 
+wtimStatus wtim_forces(const wtimSoil* soil, const wtimWheel* wheel, const wtimOptions* opt,
+                       const wtimState* state, wtimResult* out, wtimError* err) {
+  return forces(soil, wheel, opt, state, out, err, 0);
+}
+
 wtimStatus wtim_forces_batch(int n, const wtimSoil* soils, const int* soil_idx,
                              const wtimWheel* wheels, const int* wheel_idx,
                              const wtimOptions* opt, const wtimState* states, wtimResult* out,
                              int* bad, wtimError* err) {
   wtimStatus first = WTIM_OK;
-  int i;
+  /* soils and wheels that passed their checks in this call: a few, most recent first out */
+  const wtimSoil* soil_ok[BATCH_CACHE] = {0};
+  const wtimWheel* wheel_ok[BATCH_CACHE] = {0};
+  int i, k, opt_ok, ns = 0, nw = 0;
   if (bad) *bad = -1;
   if (n < 0) return wtim__fail(err, WTIM_ERR_STATE, "n = %d is invalid: must be >= 0", n);
   if (n == 0) return WTIM_OK;
   if (!soils || !wheels || !opt || !states || !out)
     return wtim__fail(err, WTIM_ERR_NULL, "soils, wheels, options, states and out must not be NULL");
+  /* the options once for the whole batch, a soil or wheel once while it is among the last few
+   * that passed (results and error reports are those of checking every wheel) */
+  opt_ok = wtim_options_check(opt, 0) == WTIM_OK;
   for (i = 0; i < n; i++) {
     const wtimSoil* s = soils + (soil_idx ? soil_idx[i] : i);
     const wtimWheel* w = wheels + (wheel_idx ? wheel_idx[i] : i);
     wtimError e;
-    const wtimStatus st = wtim_forces(s, w, opt, states + i, out + i, first == WTIM_OK ? &e : 0);
+    int checked = 0;
+    wtimStatus st;
+    if (opt_ok) {
+      checked = CHECKED_OPTIONS;
+      for (k = 0; k < BATCH_CACHE; k++) {
+        if (soil_ok[k] == s) checked |= CHECKED_SOIL;
+        if (wheel_ok[k] == w) checked |= CHECKED_WHEEL;
+      }
+    }
+    st = forces(s, w, opt, states + i, out + i, first == WTIM_OK ? &e : 0, checked);
+    if (opt_ok) {
+      /* the soil check precedes the wheel check, which precedes every later failure (the
+       * state's); a soil error may also come after both (Bekker's modulus): not cached */
+      const int soil_passed = st == WTIM_OK || st == WTIM_ERR_STATE || st == WTIM_ERR_WHEEL;
+      const int wheel_passed = st == WTIM_OK || st == WTIM_ERR_STATE;
+      if (soil_passed && !(checked & CHECKED_SOIL)) soil_ok[ns++ % BATCH_CACHE] = s;
+      if (wheel_passed && !(checked & CHECKED_WHEEL)) wheel_ok[nw++ % BATCH_CACHE] = w;
+    }
     if (st != WTIM_OK && first == WTIM_OK) {
       first = st;
       if (bad) *bad = i;

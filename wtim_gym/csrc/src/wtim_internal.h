@@ -88,15 +88,15 @@ static inline void wtim__sincos_series(double u, double* s, double* c) {
   *c = wtim__cos_series(u);
 }
 
-/* exp(x) to about 2 ulp (5e-16 relative measured over [-708, 709]): x = k ln2 + t, |t| <= ln2/2,
- * degree-12 Taylor polynomial of exp(t) (truncation < 1.7e-16), times 2^k built in the exponent
- * bits.  Plain IEEE arithmetic without tables or calls, so that loops over integration nodes can
- * pipeline and vectorise it.  x is clamped to [-708, 709] (exp(-inf) gives 3e-308, not 0); NaN
- * propagates. */
+/* exp(x) to about 3 ulp (6.4e-16 relative measured over [-708, 709]): x = k ln2 + t, |t| <= ln2/2,
+ * a degree-10 near-minimax polynomial of exp(t) (Chebyshev fit, error 2.2e-16) in Estrin form,
+ * times 2^k built in the exponent bits.  Plain IEEE arithmetic without tables or calls, so that
+ * loops over integration nodes can pipeline and vectorise it.  x is clamped to [-708, 709]
+ * (exp(-inf) gives 3e-308, not 0); NaN propagates. */
 static inline double wtim__exp(double x) {
   const double shift = 6755399441055744.0; /* 1.5 * 2^52: adding it rounds to an integer */
   const double ln2hi = 6.93147180369123816490e-01, ln2lo = 1.90821492927058770002e-10;
-  double t, k, r, r2, r4, p, sc;
+  double t, k, r, r2, r4, r8, p, sc;
   uint64_t bits;
   x = x < -708.0 ? -708.0 : x;
   x = x > 709.0 ? 709.0 : x;
@@ -105,10 +105,13 @@ static inline double wtim__exp(double x) {
   r = (x - k * ln2hi) - k * ln2lo;
   r2 = r * r;
   r4 = r2 * r2;
-  p = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) +
-      r2 * ((1.0 / 24.0 + r * (1.0 / 120.0)) + r2 * (1.0 / 720.0 + r * (1.0 / 5040.0)) +
-      r4 * ((1.0 / 40320.0 + r * (1.0 / 362880.0)) +
-      r2 * ((1.0 / 3628800.0 + r * (1.0 / 39916800.0)) + r2 * (1.0 / 479001600.0)))));
+  r8 = r4 * r4;
+  p = ((1.0 + 1.0000000000000067491 * r) +
+       r2 * (0.50000000000000056225 + 0.16666666666554314583 * r)) +
+      r4 * ((0.041666666666573067732 + 0.0083333333856992117269 * r) +
+            r2 * (0.0013888888932514779355 + 0.00019841170230570286664 * r)) +
+      r8 * ((0.000024801504313785540166 + 2.7640197391694840467e-6 * r) +
+            r2 * 2.7626371065696356076e-7);
   memcpy(&bits, &t, sizeof bits);
   bits = (bits - UINT64_C(0x4338000000000000) + 1023u) << 52;
   memcpy(&sc, &bits, sizeof sc);
@@ -146,6 +149,18 @@ static inline double wtim__acos(double x) {
   big_r = x < 0.0 ? pi - 2.0 * as : 2.0 * as;
   small_r = pio2 - (as - pio2_lo);
   return big ? big_r : small_r;
+}
+
+/* atan2(y, x) for x > 0 (a result in (-pi/2, pi/2)) by the inline kernels: the better
+ * conditioned of asin(y / h) and +-acos(x / h), h = |(x, y)| after scaling by max(|x|, |y|). */
+static inline double wtim__atan_right(double y, double x) {
+  const double sc = fabs(y) > x ? fabs(y) : x;
+  double h, sy;
+  x /= sc;
+  y /= sc;
+  h = sqrt(x * x + y * y);
+  sy = y / h;
+  return fabs(sy) <= 0.5 ? wtim__asin_small(sy) : (y > 0.0 ? wtim__acos(x / h) : -wtim__acos(x / h));
 }
 
 /* log(x) for normal positive x to about 1 ulp (fdlibm's e_log: x = 2^k (1 + f),

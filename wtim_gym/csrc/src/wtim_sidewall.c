@@ -126,7 +126,8 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
     int m = wtim__sincos_roots(wz * r, wx * r, -vy, -tmax, tmax, roots); /* rs* = r */
     for (k = 0; k < m; k++) np = wtim__add_break(pts, np, roots[k]);
     if (wz != 0.0 && r - hf > 0.0) /* rs* = (r - hf)/cos: (r - hf)(wz tan + wx) = -vy */
-      np = wtim__add_break(pts, np, atan((-vy / (r - hf) - wx) / wz));
+      np = wtim__add_break(pts, np, wtim__atan_right(wz > 0.0 ? -vy / (r - hf) - wx
+                                                               : vy / (r - hf) + wx, fabs(wz)));
     if (c->hg > 0.0 && hf > c->hg) {
       const double tg = wtim__acos((r - hf) / (r - c->hg));
       np = wtim__add_break(pts, np, -tg);
@@ -145,7 +146,8 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
     if (wy != 0.0 && hyp > 0.0) {
       const double sgn = wy > 0.0 ? 1.0 : -1.0;
       ic_rs = hyp / fabs(wy);
-      np = wtim__add_break(pts, np, atan2(sgn * A, sgn * B));
+      /* atan2(sgn A, sgn B); for sgn B <= 0 it lies outside (-pi/2, pi/2), beyond +-tmax */
+      if (sgn * B > 0.0) np = wtim__add_break(pts, np, wtim__atan_right(sgn * A, sgn * B));
     }
   }
   wtim__rule(WTIM_QUAD_GAUSS, o->n_rs, &rr);
