@@ -138,7 +138,8 @@ static void line_nodes(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, c
   /* equivalent normal stress, eq. (33) */
   pow_stress(sig, m, c->ctip, c->n);
   if (c->hg > 0.0) {
-    for (j = 0; j < m; j++) sca[j] = caw[j] > 0.0 ? wtim__cos_series(angca[j]) - g->ctfca : 0.0;
+    /* caw is 1 in the concave region, 0 outside (base 0: no stress) */
+    for (j = 0; j < m; j++) sca[j] = caw[j] * (wtim__cos_series(angca[j]) - g->ctfca);
     pow_stress(sca, m, c->cca, c->n);
     for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
   }

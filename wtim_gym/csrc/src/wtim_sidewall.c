@@ -35,11 +35,11 @@ static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[
   const double wx = c->w[0], wy = c->w[1], wz = c->w[2];
   const double A = vz + wx * ys, B = vx - wz * ys;
   const double inv_om = 1.0 / c->omega, iK = 1.0 / s->K, d = r - hf;
-  const double kp = c->kp, veps2 = c->opt->v_eps * c->opt->v_eps;
+  const double kp = c->kp, veps2 = c->opt->v_eps * c->opt->v_eps, tanphi = c->tanphi;
   const double p0 = 2.0 * s->c * kp, p1 = s->gamma * (c->up_z > 0.0 ? c->up_z : 0.0) * kp * kp;
   const int m = P->m;
   double te[FACE_CHUNK], cte[FACE_CHUNK], ste[FACE_CHUNK], sig[FACE_CHUNK], f[FACE_CHUNK],
-      jt[FACE_CHUNK], jr[FACE_CHUNK];
+      jt[FACE_CHUNK], jr[FACE_CHUNK], dF0[FACE_CHUNK], dF1[FACE_CHUNK], dF2[FACE_CHUNK];
   double Fx = F[0], Fy = F[1], Fz = F[2], Mx = M[0], My = M[1], Mz = M[2];
   int i, any = 0;
   for (i = 0; i < m; i++) {
@@ -65,25 +65,28 @@ static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[
   } else {
     for (i = 0; i < m; i++) f[i] = 1.0 - wtim__exp(-sqrt(jt[i] * jt[i] + jr[i] * jr[i]) * iK);
   }
+  /* the stresses' force on the wheel, per point (call-free: vectorises): the pressure pushes
+   * the face back (-sg y); shear opposes the sliding along e_t' = (-cos, 0, -sin) and
+   * e_r = (sin, 0, -cos); sig is 0 where the face does not compress soil */
   for (i = 0; i < m; i++) {
     const double st = P->st[i], ct = P->ct[i], rs = P->rs[i], w = P->wq[i];
-    const double px = rs * st, pz = -rs * ct;
     const double vjt = -A * st - B * ct + wy * rs, vjr = B * st - A * ct;
-    const double tau = sig[i] * c->tanphi * f[i] / sqrt(vjt * vjt + vjr * vjr + veps2); /* (41) */
-    double dF0, dF1, dF2;
-    if (!(sig[i] > 0.0)) continue;
-    any = 1;
-    /* force on the wheel: the pressure pushes the face back (-sg y); shear opposes the sliding
-     * along e_t' = (-cos, 0, -sin) and e_r = (sin, 0, -cos) */
-    dF0 = -tau * (-vjt * ct + vjr * st);
-    dF1 = -sg * sig[i];
-    dF2 = -tau * (-vjt * st - vjr * ct);
-    Fx += w * dF0;
-    Fy += w * dF1;
-    Fz += w * dF2;
-    Mx += w * (ys * dF2 - pz * dF1);
-    My += w * (pz * dF0 - px * dF2);
-    Mz += w * (px * dF1 - ys * dF0);
+    const int pos = sig[i] > 0.0;
+    const double tau0 = sig[i] * tanphi * f[i] / sqrt(vjt * vjt + vjr * vjr + veps2); /* (41) */
+    const double tau = pos ? tau0 : 0.0, wp = pos ? w : 0.0;
+    dF0[i] = wp * (-tau * (-vjt * ct + vjr * st));
+    dF1[i] = wp * (-sg * sig[i]);
+    dF2[i] = wp * (-tau * (-vjt * st - vjr * ct));
+  }
+  for (i = 0; i < m; i++) any |= sig[i] > 0.0;
+  for (i = 0; i < m; i++) {
+    const double px = P->rs[i] * P->st[i], pz = -P->rs[i] * P->ct[i];
+    Fx += dF0[i];
+    Fy += dF1[i];
+    Fz += dF2[i];
+    Mx += ys * dF2[i] - pz * dF1[i];
+    My += pz * dF0[i] - px * dF2[i];
+    Mz += px * dF1[i] - ys * dF0[i];
   }
   F[0] = Fx;
   F[1] = Fy;
