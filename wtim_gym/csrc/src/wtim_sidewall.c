@@ -107,7 +107,7 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vy = c->v[1], wx = c->w[0], wz = c->w[2];
   double hf = c->hf0 - ys * c->tan_a, tmax, pts[12], ic_rs;
-  int np = 2, k, i, q, p;
+  int np = 2, k, i, i0, q, p;
   wtimRule rr, rt;
   faceChunk P;
 
@@ -163,42 +163,52 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
       const double mid = pts[q] + (p + 0.5) * hp, half = 0.5 * hp;
       double sm, cm;
       wtim__sincos_small(mid, &sm, &cm); /* |mid| <= pi/2 */
-      for (i = 0; i < rt.n; i++) {
-        const double u = half * wtim__rule_x(&rt, i);
-        const double th = mid + u;
-        const double wth = half * wtim__rule_w(&rt, i);
-        double su, cu, ct, st;
-        double rb[5];
-        int nb = 2, b, a;
-        /* sin/cos by angle addition from the piece midpoint (|u| <= pi/2: the series) */
-        wtim__sincos_series(u, &su, &cu);
-        st = sm * cu + cm * su;
-        ct = cm * cu - sm * su;
-        rb[0] = (r - hf) / ct;
-        rb[1] = r;
-        if (!(rb[1] > rb[0])) continue;
-        if (c->hg > 0.0) nb = wtim__add_break(rb, nb, r - c->hg);
-        if (ic_rs > 0.0) nb = wtim__add_break(rb, nb, ic_rs);
-        {
-          const double den = wz * st + wx * ct;
-          if (den != 0.0) nb = wtim__add_break(rb, nb, -vy / den);
+      for (i0 = 0; i0 < rt.n; i0 += WTIM_MAX_QUAD) {
+        /* a block of theta nodes: angles, sin/cos (angle addition from the piece midpoint,
+         * |u| <= pi/2: the series) and the surface radius, over arrays (vectorises) */
+        const int nblk = rt.n - i0 < WTIM_MAX_QUAD ? rt.n - i0 : WTIM_MAX_QUAD;
+        double thb[WTIM_MAX_QUAD], wb[WTIM_MAX_QUAD], sb[WTIM_MAX_QUAD], cb[WTIM_MAX_QUAD],
+            r0b[WTIM_MAX_QUAD];
+        for (i = 0; i < nblk; i++) {
+          const double u = half * wtim__rule_x(&rt, i0 + i);
+          double su, cu;
+          wtim__sincos_series(u, &su, &cu);
+          thb[i] = mid + u;
+          wb[i] = half * wtim__rule_w(&rt, i0 + i);
+          sb[i] = sm * cu + cm * su;
+          cb[i] = cm * cu - sm * su;
+          r0b[i] = (r - hf) / cb[i];
         }
-        for (b = 0; b + 1 < nb; b++) {
-          const double rmid = 0.5 * (rb[b] + rb[b + 1]), rhalf = 0.5 * (rb[b + 1] - rb[b]);
-          const double fac = (c->hg > 0.0 && rmid > r - c->hg) ? c->wheel->mu : 1.0;
-          if (!(rhalf > 0.0) || fac == 0.0) continue;
-          /* only where the face moves into the soil (eq. 37): the compression rate is linear in
-           * rs and its zero -vy / den is a breakpoint, so the piece's midpoint decides */
-          if (!(sg * (vy + (wz * st + wx * ct) * rmid) > 0.0)) continue;
-          for (a = 0; a < rr.n; a++) {
-            const double rs = rmid + rhalf * rr.gx[a];
-            P.st[P.m] = st;
-            P.ct[P.m] = ct;
-            P.th[P.m] = th;
-            P.rs[P.m] = rs;
-            P.wq[P.m] = wth * rhalf * rr.gw[a] * rs; /* dA = rs dtheta drs */
-            P.fac[P.m] = fac;
-            if (++P.m == FACE_CHUNK) face_chunk(c, ys, hf, &P, F, M);
+        for (i = 0; i < nblk; i++) {
+          const double th = thb[i], wth = wb[i], st = sb[i], ct = cb[i];
+          double rb[5];
+          int nb = 2, b, a;
+          rb[0] = r0b[i];
+          rb[1] = r;
+          if (!(rb[1] > rb[0])) continue;
+          if (c->hg > 0.0) nb = wtim__add_break(rb, nb, r - c->hg);
+          if (ic_rs > 0.0) nb = wtim__add_break(rb, nb, ic_rs);
+          {
+            const double den = wz * st + wx * ct;
+            if (den != 0.0) nb = wtim__add_break(rb, nb, -vy / den);
+          }
+          for (b = 0; b + 1 < nb; b++) {
+            const double rmid = 0.5 * (rb[b] + rb[b + 1]), rhalf = 0.5 * (rb[b + 1] - rb[b]);
+            const double fac = (c->hg > 0.0 && rmid > r - c->hg) ? c->wheel->mu : 1.0;
+            if (!(rhalf > 0.0) || fac == 0.0) continue;
+            /* only where the face moves into the soil (eq. 37): the compression rate is linear in
+             * rs and its zero -vy / den is a breakpoint, so the piece's midpoint decides */
+            if (!(sg * (vy + (wz * st + wx * ct) * rmid) > 0.0)) continue;
+            for (a = 0; a < rr.n; a++) {
+              const double rs = rmid + rhalf * rr.gx[a];
+              P.st[P.m] = st;
+              P.ct[P.m] = ct;
+              P.th[P.m] = th;
+              P.rs[P.m] = rs;
+              P.wq[P.m] = wth * rhalf * rr.gw[a] * rs; /* dA = rs dtheta drs */
+              P.fac[P.m] = fac;
+              if (++P.m == FACE_CHUNK) face_chunk(c, ys, hf, &P, F, M);
+            }
           }
         }
       }
