@@ -124,24 +124,28 @@ static void pow_stress(double* v, int m, double C, double n) {
   }
 }
 
-/* Stages 1-4 for m nodes at angles th with weights wq: sin/cos of every angle by the series (all
- * lie in [-pi/2, pi/2]), the normal stress from the base angles ang (tip) and angca (concave
- * portion, where caw > 0), then shear and the sums. */
+/* Stages 1-4 for m nodes of one line at angles th with weights wq, in increasing theta: sin/cos
+ * of every angle by the series (all lie in [-pi/2, pi/2]); the normal stress, whose base is the
+ * cosine of theta_eq (ang) for the first nrear nodes (behind theta_m) and of theta after them,
+ * and, for grousers, of the concave portion's theta_eq (angca) for the first nrca nodes and of
+ * theta up to nca (the concave region's end), none beyond; then shear and the sums. */
 static void line_nodes(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, const double* th,
-                       const double* wq, const double* ang, const double* angca,
-                       const double* caw) {
+                       const double* wq, const double* ang, const double* angca, int nrear,
+                       int nrca, int nca) {
   const double mu = c->wheel->mu;
   double st[LINE_CHUNK], ct[LINE_CHUNK], sig[LINE_CHUNK], sca[LINE_CHUNK];
   int j;
   for (j = 0; j < m; j++) wtim__sincos_series(th[j], &st[j], &ct[j]);
-  for (j = 0; j < m; j++) sig[j] = wtim__cos_series(ang[j]) - g->ctf;
+  for (j = 0; j < nrear; j++) sig[j] = wtim__cos_series(ang[j]) - g->ctf;
+  for (j = nrear; j < m; j++) sig[j] = ct[j] - g->ctf;
   /* equivalent normal stress, eq. (33) */
   pow_stress(sig, m, c->ctip, c->n);
   if (c->hg > 0.0) {
-    /* caw is 1 in the concave region, 0 outside (base 0: no stress) */
-    for (j = 0; j < m; j++) sca[j] = caw[j] * (wtim__cos_series(angca[j]) - g->ctfca);
-    pow_stress(sca, m, c->cca, c->n);
-    for (j = 0; j < m; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
+    for (j = 0; j < nrca; j++) sca[j] = wtim__cos_series(angca[j]) - g->ctfca;
+    for (j = nrca; j < nca; j++) sca[j] = ct[j] - g->ctfca;
+    pow_stress(sca, nca, c->cca, c->n);
+    for (j = 0; j < nca; j++) sig[j] = mu * sig[j] + (1.0 - mu) * sca[j];
+    for (j = nca; j < m; j++) sig[j] = mu * sig[j];
   }
   line_chunk(c, g, L, m, th, wq, st, ct, sig);
 }
@@ -198,7 +202,8 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
     /* theta_eq of the rear region (eq. 18) is affine in theta: teq = tf - (theta - tr) q */
     const double q = g.tm > g.tr ? (g.tf - g.tm) / (g.tm - g.tr) : 0.0;
     const double qca = g.tmca > g.tr ? (g.tfca - g.tmca) / (g.tmca - g.tr) : 0.0;
-    double ang[LINE_CHUNK], angca[LINE_CHUNK], caw[LINE_CHUNK];
+    double ang[LINE_CHUNK], angca[LINE_CHUNK];
+    int nrear = 0, nrca = 0, nca = 0; /* lengths of the chunk's prefixes (pieces are in order) */
     for (k = 0; k + 1 < np; k++) {
       const double seg0 = pts[k], seg1 = pts[k + 1];
       const double hp = (seg1 - seg0) / (double)o->panels;
@@ -215,17 +220,20 @@ static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double 
           wq[m] = half * wtim__rule_w(&rule, i);
           /* the angle whose cosine, less cos(theta_f), is the base of the normal stress
            * (eq. 16, 18): theta in front of theta_m, theta_eq behind it */
-          ang[m] = rear ? g.tf - (t - g.tr) * q : t;
-          angca[m] = rear_ca ? g.tfca - (t - g.tr) * qca : t;
-          caw[m] = ca ? 1.0 : 0.0;
-          if (++m == LINE_CHUNK) {
-            line_nodes(c, &g, &L, m, th, wq, ang, angca, caw);
-            m = 0;
+          ang[m] = g.tf - (t - g.tr) * q;
+          angca[m] = g.tfca - (t - g.tr) * qca;
+          ++m;
+          if (rear) nrear = m;
+          if (rear_ca) nrca = m;
+          if (ca) nca = m;
+          if (m == LINE_CHUNK) {
+            line_nodes(c, &g, &L, m, th, wq, ang, angca, nrear, nrca, nca);
+            m = nrear = nrca = nca = 0;
           }
         }
       }
     }
-    if (m > 0) line_nodes(c, &g, &L, m, th, wq, ang, angca, caw);
+    if (m > 0) line_nodes(c, &g, &L, m, th, wq, ang, angca, nrear, nrca, nca);
   }
   /* eq. (35, 36): dA = r dtheta dy, point (r sin, y, -r cos) */
   F[0] += wgt * r * L.Sx;
