@@ -61,7 +61,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
     /* eq. (31); (r - d) is the mid-plane sinkage */
     const double h = wtim__clamp(hf0, 1e-6 * r, c->hf_max);
     double lam = (o->lam0 + o->lam1 * s) * (soil->kc / wheel->b + soil->kphi) *
-                 wtim__exp((c->n - 1.0) * wtim__log(h)) / soil->kphi;
+                 wtim__exp((c->n - 1.0) * wtim__log_any(h)) / soil->kphi;
     if (!(lam >= 0.0 && lam <= 1.0)) {
       lam = wtim__finite(lam) ? wtim__clamp(lam, 0.0, 1.0) : (lam > 0.0 ? 1.0 : 0.0);
       c->flags |= WTIM_FLAG_EXIT_CLAMPED;
@@ -75,8 +75,8 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "soil.kc / wheel.b + soil.kphi = %g N/m^(n+2) is invalid: Bekker's "
                         "modulus must be > 0 (kc = %g, b = %g, kphi = %g)",
                         k, soil->kc, wheel->b, soil->kphi);
-    c->ctip = wtim__exp(c->n * wtim__log(r)) * k;
-    c->cca = wtim__exp(c->n * wtim__log(c->r0)) * k;
+    c->ctip = wtim__exp(c->n * wtim__log_any(r)) * k;
+    c->cca = wtim__exp(c->n * wtim__log_any(c->r0)) * k;
   } else {
     const double k = soil->c * soil->kc_r + soil->gamma * wheel->b * soil->kphi_r;
     if (!(k > 0.0))
@@ -84,8 +84,8 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "soil.c * soil.kc_r + soil.gamma * wheel.b * soil.kphi_r = %g Pa is "
                         "invalid: Reece's modulus must be > 0",
                         k);
-    c->ctip = wtim__exp(c->n * wtim__log(r / wheel->b)) * k;
-    c->cca = wtim__exp(c->n * wtim__log(c->r0 / wheel->b)) * k;
+    c->ctip = wtim__exp(c->n * wtim__log_any(r / wheel->b)) * k;
+    c->cca = wtim__exp(c->n * wtim__log_any(c->r0 / wheel->b)) * k;
   }
   {
     /* phi in [0, 1.4] (checked): tan(phi), and tan(45 deg + phi/2) = (1 + sin phi) / cos phi */

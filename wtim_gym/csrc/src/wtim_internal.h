@@ -166,7 +166,7 @@ static inline double wtim__atan_right(double y, double x) {
 /* log(x) for normal positive x to about 1 ulp (fdlibm's e_log: x = 2^k (1 + f),
  * sqrt(2)/2 <= 1 + f < sqrt(2), log(1 + f) = f - f^2/2 + s (f^2/2 + R(s^2)), s = f / (2 + f)),
  * branch-free so that loops over integration nodes vectorise.  Callers pass x > 0 and finite
- * and not subnormal (stress bases cos - cos(theta_f) > 0; others may return garbage). */
+ * and not subnormal (stress bases cos - cos(theta_f) > 1e-300; others may return garbage). */
 static inline double wtim__log(double x) {
   const double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
   const double Lg1 = 6.666666666666735130e-01, Lg2 = 3.999999999940941908e-01,
@@ -191,6 +191,12 @@ static inline double wtim__log(double x) {
   R = z * (Lg1 + w * (Lg3 + w * (Lg5 + w * Lg7))) + w * (Lg2 + w * (Lg4 + w * Lg6));
   hfsq = 0.5 * f * f;
   return dk * ln2_hi - ((hfsq - (s * (hfsq + R) + dk * ln2_lo)) - f);
+}
+
+/* log(x) for any finite x > 0: the inline kernel for normal x, libm below (once-per-wheel
+ * coefficients, where a fuzzed wheel radius may be subnormal). */
+static inline double wtim__log_any(double x) {
+  return x >= 2.2250738585072014e-308 ? wtim__log(x) : log(x);
 }
 
 /* Shear stress-displacement law value tau/tau_max for displacement magnitude j >= 0. */
