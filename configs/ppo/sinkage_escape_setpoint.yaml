@@ -6,18 +6,21 @@
 #   python -m rl_zoo3.train --algo ppo --env wtim_gym/SinkageEscape-v0 --gym-packages wtim_gym \
 #       --conf-file configs/ppo/sinkage_escape_setpoint.yaml   (from the repository root)
 # gamma 0.995 for 20 Hz episodes of ~150 steps to the goal; the energy weight of the training
-# reward is raised (w_energy 5: among successful escapes the default reward differs by < 1 unit
-# of ~43) so that the gradient sees energy; evaluation uses the default env.
+# reward is raised (w_energy 10: among successful escapes the default reward differs by < 1 unit
+# of ~43) so that the gradient sees energy, and the exploration is small (log_std_init -1.5:
+# std 0.22 of the set-point range); evaluation uses the default env. This is variant "B" of
+# docs/baselines.md; variant "A" (w_energy 5, log_std_init -0.5, 150k steps) escaped more often
+# at a higher energy per metre.
 wtim_gym/SinkageEscape-v0:
   n_envs: 2
-  n_timesteps: !!float 1.5e5
+  n_timesteps: !!float 2e5
   policy: 'MlpPolicy'
   env_wrapper:
     - agents.setpoint.SetpointActionWrapper:
         slip_range: [0.05, 0.5]
         cruise_range: [0.2, 1.0]
   env_kwargs:
-    reward: {w_progress: 10.0, w_energy: 5.0, w_success: 10.0, w_tip: 10.0}
+    reward: {w_progress: 10.0, w_energy: 10.0, w_success: 10.0, w_tip: 10.0}
   normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
   n_steps: 512
   batch_size: 128
@@ -29,4 +32,4 @@ wtim_gym/SinkageEscape-v0:
   ent_coef: 0.0
   vf_coef: 0.5
   max_grad_norm: 0.5
-  policy_kwargs: "dict(log_std_init=-0.5, ortho_init=True, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
+  policy_kwargs: "dict(log_std_init=-1.5, ortho_init=True, net_arch=dict(pi=[64, 64], vf=[64, 64]))"
