@@ -168,7 +168,8 @@ class Simulation:
         self._driven_pos = [self._wheel_links.index(j) for j in self._driven]
         self._setup_motors()
         self._lumped = self._can_lump()
-        self._cmd = np.zeros(len(self._driven))
+        self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
+        self._lumped_step = self._make_lumped_step()
         self._readout = np.zeros((len(self._wheel_links), 16))
         # memoized Bullet reads inside a cached_readout() block (None outside: fresh reads)
         self._readout_cache: dict[str, Any] | None = None
@@ -359,7 +360,7 @@ class Simulation:
             self._path_z0 = self._last_base[2]
         if self._readout_cache is not None:
             self._readout_cache.clear()
-        step = self._physics_step_lumped if self._lumped else self._physics_step
+        step = self._lumped_step if self._lumped else self._physics_step
         for _ in range(int(n)):
             step()
         self._sync_power()
@@ -384,51 +385,65 @@ class Simulation:
     def motor_readout(self) -> dict[str, np.ndarray]:
         """Last physics step's motor quantities per driven wheel: torque [N m], current [A],
         voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
-        def read() -> np.ndarray:
+        def read() -> dict[str, np.ndarray]:
             ms = self._motor_state
             self._coupler.motor_state(ms)
-            return ms.copy()
+            return {"torque": ms[:, 1].copy(), "current": ms[:, 2].copy(),
+                    "voltage": ms[:, 3].copy(), "power": ms[:, 4].copy(),
+                    "omega_motor": ms[:, 5].copy(), "saturated": ms[:, 6] != 0.0}
 
-        ms = self._cached("motor", read)
-        return {"torque": ms[:, 1].copy(), "current": ms[:, 2].copy(), "voltage": ms[:, 3].copy(),
-                "power": ms[:, 4].copy(), "omega_motor": ms[:, 5].copy(),
-                "saturated": ms[:, 6] != 0.0}
+        # inside cached_readout() every caller gets the same arrays (fresh each step)
+        return dict(self._cached("motor", read))
 
     def _physics_step_lumped(self) -> None:
         """:meth:`_physics_step` for a rigid chassis: the wheels' soil forces go on the base as
         one force and torque, their axle torques into the joint torques (``Coupler.drive``'s
         lumped mode; the same motion with 3 Bullet calls instead of 2n + 1)."""
+        self._lumped_step()
+
+    def _make_lumped_step(self) -> Callable[[], None]:
+        """The lumped physics step as a closure over the bound Bullet and coupler calls (the
+        attribute lookups and keyword parsing of a method cost ~10 % of a Husky step)."""
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
-        states = p.getLinkStates(body, self._wheel_links, computeLinkVelocity=1,
-                                 computeForwardKinematics=1, physicsClientId=cid)
-        try:
-            coupler.compute(states, False)
-        except ValueError as exc:
-            raise SimulationError(f"soil model rejected the wheel state ({exc}); the physics "
-                                  "has diverged, reset the simulation") from None
-        base_pos, base_orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
-        if self.belly_enabled and coupler.belly_near(base_pos, base_orn):
-            lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
-            coupler.belly(base_pos, base_orn, lin, ang)  # summed into drive()'s base force
-        js = p.getJointStates(body, self._driven, physicsClientId=cid)
-        try:
-            tau, force, torque = coupler.drive(js, self._cmd, self._mode, self.dt, base_pos)
-        except ValueError as exc:
-            raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the physics "
-                                  "has diverged, reset the simulation") from None
-        wf = p.WORLD_FRAME
-        p.applyExternalForce(body, -1, force, base_pos, wf, physicsClientId=cid)
-        p.applyExternalTorque(body, -1, torque, wf, physicsClientId=cid)
-        p.setJointMotorControlArray(body, self._driven, p.TORQUE_CONTROL, forces=tau,
-                                    physicsClientId=cid)
-        p.stepSimulation(physicsClientId=cid)
-        self.dug_volume += coupler.deform(self.dt)
-        self._heightfield_dirty = True
-        last = self._last_base
-        self._path += math.hypot(base_pos[0] - last[0], base_pos[1] - last[1])
-        self._path_t += self.dt
-        self._last_base = base_pos
-        self.time += self.dt
+        get_links, get_base = p.getLinkStates, p.getBasePositionAndOrientation
+        get_vel, get_joints = p.getBaseVelocity, p.getJointStates
+        apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
+        set_joints, step_sim = p.setJointMotorControlArray, p.stepSimulation
+        compute, drive, deform = coupler.compute, coupler.drive, coupler.deform
+        belly_near, belly = coupler.belly_near, coupler.belly
+        links, driven, cmd, mode, dt = self._wheel_links, self._driven, self._cmd, self._mode, \
+            self.dt
+        wf, torque_control = p.WORLD_FRAME, p.TORQUE_CONTROL
+
+        def step() -> None:
+            states = get_links(body, links, 1, 1, cid)  # velocities, forward kinematics
+            try:
+                compute(states, False)
+            except ValueError as exc:
+                raise SimulationError(f"soil model rejected the wheel state ({exc}); the "
+                                      "physics has diverged, reset the simulation") from None
+            base_pos, base_orn = get_base(body, cid)
+            if self.belly_enabled and belly_near(base_pos, base_orn):
+                lin, ang = get_vel(body, cid)
+                belly(base_pos, base_orn, lin, ang)  # summed into drive()'s base force
+            try:
+                tau, force, torque = drive(get_joints(body, driven, cid), cmd, mode, dt, base_pos)
+            except ValueError as exc:
+                raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the "
+                                      "physics has diverged, reset the simulation") from None
+            apply_f(body, -1, force, base_pos, wf, cid)
+            apply_t(body, -1, torque, wf, cid)
+            set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)
+            step_sim(cid)
+            self.dug_volume += deform(dt)
+            self._heightfield_dirty = True
+            last = self._last_base
+            self._path += math.hypot(base_pos[0] - last[0], base_pos[1] - last[1])
+            self._path_t += dt
+            self._last_base = base_pos
+            self.time += dt
+
+        return step
 
     def wheel_mobility(self) -> np.ndarray:
         """Mobility W = J M^-1 J^T (2n, 2n) [1/kg] of the wheel centres along each wheel's
@@ -556,16 +571,17 @@ class Simulation:
 
     def wheels_readout(self) -> WheelReadout:
         """Soil quantities per wheel from the last physics step."""
-        def read() -> np.ndarray:
-            self._coupler.results(self._readout)
-            return self._readout.copy()
+        def read() -> WheelReadout:
+            r = self._readout
+            self._coupler.results(r)
+            flags = r[:, 12].astype(np.int64)
+            return WheelReadout(force=r[:, 0:3].copy(), torque=r[:, 3:6].copy(),
+                                slip=r[:, 6].copy(), slip_angle=r[:, 7].copy(),
+                                sinkage=r[:, 11].copy(), theta_f=r[:, 8].copy(),
+                                contact=(flags & 1) != 0, soil_index=r[:, 13].astype(np.int64),
+                                clearance=r[:, 15].copy())
 
-        r = self._cached("wheels", read)
-        flags = r[:, 12].astype(np.int64)
-        return WheelReadout(force=r[:, 0:3].copy(), torque=r[:, 3:6].copy(), slip=r[:, 6].copy(),
-                            slip_angle=r[:, 7].copy(), sinkage=r[:, 11].copy(),
-                            theta_f=r[:, 8].copy(), contact=(flags & 1) != 0,
-                            soil_index=r[:, 13].astype(np.int64), clearance=r[:, 15].copy())
+        return self._cached("wheels", read)  # one readout per step inside cached_readout()
 
     def is_upside_down(self, limit: float = math.radians(90.0)) -> bool:
         """Tilt of the body z axis from world up beyond ``limit`` [rad] (tipped over)."""
