@@ -446,9 +446,10 @@ class Simulation:
         return step
 
     def wheel_mobility(self) -> np.ndarray:
-        """Mobility W = J M^-1 J^T (2n, 2n) [1/kg] of the wheel centres along each wheel's
-        heading x2 and the ground normal under it (row 2 i + d: wheel i, d = 0 x2, 1 normal)
-        at the present configuration, for ``Coupler.set_mobility`` (see
+        """Mobility W = G M^-1 G^T (5n, 5n) of the wheels' rates at the present configuration,
+        for ``Coupler.set_mobility``: rows 5 i .. 5 i + 4 of wheel i are its centre's velocity
+        along its heading x2 and along the ground normal [m/s], its spin about the axle and its
+        joint speed [rad/s], and the lateral velocity of its rim's bottom [m/s] (see
         :func:`~wtim_gym.sim.rover_assets.wheel_mobility`)."""
         basis = self._mobility_basis or constrained_basis(self.p, self.rover)
         states = self.p.getLinkStates(self.rover.body, self._wheel_links,
