@@ -109,21 +109,6 @@ def _new_sim(rover: str, dt: float, length: float) -> tuple[Simulation, np.ndarr
     return sim, cmd
 
 
-def _sane(sim: Simulation, z0: float) -> str | None:
-    """None if the drive looks physical, else the reason."""
-    pos = np.asarray(sim.base_position())
-    lin, _ = sim.base_velocity()
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))):
-        return "non-finite state"
-    if sim.is_upside_down(math.radians(60.0)):
-        return "tipped over"
-    if abs(pos[2] - z0) > 0.5:
-        return f"base height moved by {pos[2] - z0:+.2f} m"
-    if np.linalg.norm(lin) > 3.0 * max(sim.cfg.nominal_speed, 0.1):
-        return f"speed {np.linalg.norm(lin):.2f} m/s >> nominal {sim.cfg.nominal_speed} m/s"
-    return None
-
-
 def bench_wtim(rover: str, dt: float, steps: int, repeats: int, overhead: float) -> dict:
     cfg = load_rover_config(rover)
     length = 4.0 + repeats * 2 * steps * dt * cfg.nominal_speed * 1.2 + 4.0
@@ -133,7 +118,7 @@ def bench_wtim(rover: str, dt: float, steps: int, repeats: int, overhead: float)
         sim.step(int(round(1.0 / dt)))          # settle 1 s
         sim.set_wheel_commands(cmd)
         sim.step(int(round(1.0 / dt)))          # accelerate 1 s
-        why = _sane(sim, z0)
+        why = sim.drive_problem(z0)
         if why:
             return {"skip": why}
         best_full = math.inf
@@ -160,7 +145,7 @@ def bench_wtim(rover: str, dt: float, steps: int, repeats: int, overhead: float)
             share = (soil / total, drive / total, timed.t_compute / n, timed.t_deform / n)
             if best_share is None or total < best_share[0]:
                 best_share = (total, share)
-        why = _sane(sim, z0)
+        why = sim.drive_problem(z0)
         r = sim.wheels_readout()
         if not why and not r.contact.all():
             why = f"wheels off the ground on flat sand: {np.flatnonzero(~r.contact).tolist()}"

@@ -22,7 +22,6 @@ unphysical (flipped, launched, NaN) is skipped with a note.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
 from pathlib import Path
@@ -73,22 +72,6 @@ def build_terrain(kind: str, path: float, seed: int, spacing: float = 0.05
 
 
 # --------------------------------------------------------------------------------------- drive
-def _insane(sim: Simulation, z0: float) -> str | None:
-    pos = np.asarray(sim.base_position())
-    lin, _ = sim.base_velocity()
-    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))):
-        return "non-finite state"
-    if sim.is_upside_down(math.radians(60.0)):
-        return "tipped over"
-    if abs(pos[2] - z0) > 0.5:
-        return f"base height moved by {pos[2] - z0:+.2f} m"
-    if np.linalg.norm(lin) > 3.0 * max(sim.cfg.nominal_speed, 0.1):
-        return f"speed {np.linalg.norm(lin):.2f} m/s >> nominal {sim.cfg.nominal_speed} m/s"
-    if sim.off_terrain(0.3):
-        return "drove off the terrain"
-    return None
-
-
 def commands(sim: Simulation, turning: bool) -> tuple[np.ndarray, np.ndarray]:
     """(wheel speeds [rad/s] per driven wheel, steering angles [rad]) for straight or turning."""
     cfg = sim.cfg
@@ -152,7 +135,7 @@ def _drive(sim: Simulation, duration: float, n_frames: int, size: tuple[int, int
             if len(steer):
                 sim.set_steering(steer)
         sim.step(rec_every)
-        why = _insane(sim, z0)
+        why = sim.drive_problem(z0, edge_margin=0.3)
         if why:
             return {"skip": f"{why} at t = {sim.time - t_settle:.2f} s"}
         r = sim.wheels_readout()

@@ -13,31 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-_TERRAMECHANICS = (
-    "Soil",
-    "Wheel",
-    "ModelOptions",
-    "SoilMemory",
-    "WheelForces",
-    "WheelForcesBatch",
-    "SteadyState",
-    "SlipSweep",
-    "WorldState",
-    "WorldForces",
-    "HeightGrid",
-    "wheel_forces",
-    "wheel_forces_batch",
-    "wheel_forces_world",
-    "steady_state",
-    "steady_kinematics",
-    "slip_sweep",
-    "state_from_world",
-    "state_from_axle",
-    "deform_grid",
-    "plate_forces",
-    "grouser_ratio",
-)
-
 __all__ = [
     "__version__",
     "terramechanics",
@@ -64,6 +39,9 @@ __all__ = [
     "plate_forces",
     "grouser_ratio",
 ]
+
+# the names served lazily from wtim_gym.terramechanics (__all__ stays a literal for type checkers)
+_TERRAMECHANICS = frozenset(__all__) - {"__version__", "terramechanics"}
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import terramechanics

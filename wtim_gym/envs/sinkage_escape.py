@@ -174,9 +174,7 @@ class SinkageEscapeEnv(RoverEnv):
             t.soil_map[trap_cells] = 1
             t.heights[...] = h_start
             t.heights0[...] = h0_start
-        sim.power.reset()
-        sim._last_base = sim.base_position()
-        sim._path, sim._path_t, sim._path_z0 = 0.0, 0.0, sim._last_base[2]
+        sim.reset_meters()
         self._success = False
         self._tip_cos = math.cos(math.radians(c["tip_angle"]))
 

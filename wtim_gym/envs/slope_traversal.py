@@ -108,10 +108,7 @@ class SlopeTraversalEnv(RoverEnv):
         self._history: list[float] = []
         self._window = max(1, int(round(c["stuck_time"] * c["control_rate"])))
         self.sim.step(int(round(0.5 / self.sim.dt)))
-        self.sim.power.reset()
-        self.sim._last_base = self.sim.base_position()
-        self.sim._path, self.sim._path_t = 0.0, 0.0
-        self.sim._path_z0 = self.sim._last_base[2]
+        self.sim.reset_meters()
 
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
         c, w, sim = self.config, self.config["reward"], self.sim

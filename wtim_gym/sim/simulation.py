@@ -365,6 +365,33 @@ class Simulation:
             step()
         self._sync_power()
 
+    def reset_meters(self) -> None:
+        """Restart the energy and odometry counters from the present state: the PowerMeter is
+        zeroed and the path length and climb are measured from the present pose (e.g. after an
+        environment has settled the rover into its start pose)."""
+        self.power.reset()
+        self._last_base = self.base_position()
+        self._path, self._path_t, self._path_z0 = 0.0, 0.0, self._last_base[2]
+
+    def drive_problem(self, z0: float, edge_margin: float | None = None) -> str | None:
+        """Why a drive looks unphysical, or None if it does not: a non-finite state, tilted over
+        by more than 60°, the base height moved by more than 0.5 m from ``z0`` [m], a speed
+        beyond 3× the rover's nominal one, or (with ``edge_margin`` [m]) off the terrain."""
+        pos = np.asarray(self.base_position())
+        lin, _ = self.base_velocity()
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))):
+            return "non-finite state"
+        if self.is_upside_down(math.radians(60.0)):
+            return "tipped over"
+        if abs(pos[2] - z0) > 0.5:
+            return f"base height moved by {pos[2] - z0:+.2f} m"
+        nominal = self.cfg.nominal_speed
+        if np.linalg.norm(lin) > 3.0 * max(nominal, 0.1):
+            return f"speed {np.linalg.norm(lin):.2f} m/s >> nominal {nominal} m/s"
+        if edge_margin is not None and self.off_terrain(edge_margin):
+            return "drove off the terrain"
+        return None
+
     def _sync_power(self) -> None:
         """Move the motor energies integrated in C (every physics step) into the PowerMeter."""
         if self._path_t <= 0.0:
@@ -409,8 +436,8 @@ class Simulation:
         get_vel, get_joints = p.getBaseVelocity, p.getJointStates
         apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
         set_joints, step_sim = p.setJointMotorControlArray, p.stepSimulation
-        compute, drive, deform = coupler.compute, coupler.drive, coupler.deform
-        belly_near, belly = coupler.belly_near, coupler.belly
+        compute, drive = coupler.compute, coupler.drive
+        belly_near, belly, advance = coupler.belly_near, coupler.belly, self._after_step
         links, driven, cmd, mode, dt = self._wheel_links, self._driven, self._cmd, self._mode, \
             self.dt
         wf, torque_control = p.WORLD_FRAME, p.TORQUE_CONTROL
@@ -435,13 +462,7 @@ class Simulation:
             apply_t(body, -1, torque, wf, cid)
             set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)
             step_sim(cid)
-            self.dug_volume += deform(dt)
-            self._heightfield_dirty = True
-            last = self._last_base
-            self._path += math.hypot(base_pos[0] - last[0], base_pos[1] - last[1])
-            self._path_t += dt
-            self._last_base = base_pos
-            self.time += dt
+            advance(base_pos)
 
         return step
 
@@ -500,9 +521,15 @@ class Simulation:
         p.setJointMotorControlArray(body, self._driven, p.TORQUE_CONTROL, forces=tau,
                                     physicsClientId=cid)
         p.stepSimulation(physicsClientId=cid)
+        self._after_step(base_pos)
+
+    def _after_step(self, base_pos: Sequence[float]) -> None:
+        """Bookkeeping after a Bullet step: ruts and digging, path length from the base's
+        position before the step [m], time."""
         self.dug_volume += self._coupler.deform(self.dt)
         self._heightfield_dirty = True
-        self._path += math.hypot(base_pos[0] - self._last_base[0], base_pos[1] - self._last_base[1])
+        last = self._last_base
+        self._path += math.hypot(base_pos[0] - last[0], base_pos[1] - last[1])
         self._path_t += self.dt
         self._last_base = base_pos
         self.time += self.dt
