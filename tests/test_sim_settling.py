@@ -22,7 +22,7 @@ now, at the environments' dt = 5 ms included.
 
 MER (rocker-bogie) chattered at rest (period-2, Fx +-220 N per wheel, slip +-1, Fz 30 % per step,
 load errors up to 11 %) until the coupled step of the whole suspension (Coupler.set_mobility,
-mobility_step): Fz chatter 0.3 %, sinkage errors 0.3 % (LETE sand, 1/400). At 1/200 a small yaw
+mobility_step): Fz chatter 0.8 %, sinkage errors 0.34 % (LETE sand, 1/400). At 1/200 a small yaw
 ring remains (xfail).
 """
 
@@ -35,7 +35,7 @@ from wtim_gym.sim.simulation import Simulation
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import steady_state
 
-MER_200 = ("MER at dt = 1/200: sinkage within 0.3 %, but a residual yaw ring (Fz 1.9 % per step, "
+MER_200 = ("MER at dt = 1/200: sinkage within 0.3 %, but a residual yaw ring (Fz 1.7 % per step, "
            "slip -0.1, 2e-3 rad/s) remains at rest")
 
 CASES = [
