@@ -163,3 +163,18 @@ def test_invalid_constructor_arguments_are_named():
         Simulation("husky", t, start=(math.nan, 0.0, 0.0))
     with pytest.raises(ValueError, match="inside the terrain"):
         Simulation("husky", t, start=(1.9, 0.0, 0.0))
+
+
+def test_a_step_beyond_the_soil_couplings_validated_range_warns():
+    """Above SOIL_DT_LIMIT (5 ms) the explicit lateral coupling rings on soft soil (measured in
+    docs/environments.md): the user is told; at the limit nothing is said."""
+    import warnings
+
+    from wtim_gym.sim.simulation import SOIL_DT_LIMIT
+
+    t = Terrain.flat("paper_table6_clay", 4.0, 0.1)
+    with pytest.warns(RuntimeWarning, match="validated for the soil coupling"):
+        Simulation("husky", t, dt=2.0 * SOIL_DT_LIMIT).close()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        Simulation("husky", t, dt=SOIL_DT_LIMIT).close()

@@ -63,6 +63,12 @@ CONTROL_MODES = ("speed", "torque", "current")
 # configuration and the wheels' headings change little over it below 0.2 m/s, the speed below
 # which they are used; a refresh costs ~0.4 ms for MER)
 MASS_REFRESH = 0.05
+# the largest physics step validated for the soil coupling [s]: its lateral and yaw response is
+# explicit, and above 5 ms it rings on soft soil at low speed (Fy alternating sign each step;
+# measured on the Husky, docs/environments.md "Physics time step": the slip controller escapes
+# SinkageEscape's trap in 96 / 96 / 88 / 62 / 4 % of 24 episodes at dt = 2.5 / 5 / 6.25 / 8.3 /
+# 10 ms and reaches SlopeTraversal's goal in 100 / 100 / 83 / 33 / 8 % of 12)
+SOIL_DT_LIMIT = 0.005
 
 
 class SimulationError(RuntimeError):
@@ -321,9 +327,15 @@ class Simulation:
         self.soil_damping = coef
 
     def _check_stability(self) -> None:
-        """The motor coupling is semi-implicit (Coupler.drive), so the PI loop's explicit limit
-        ``MotorBank.max_stable_dt`` no longer bounds dt; only a step far beyond it (where the
-        linearisation of one step is poor) is warned about."""
+        """Warn about a step beyond what the coupling resolves: above ``SOIL_DT_LIMIT`` (the
+        soil's lateral coupling), or far beyond the motor loop's explicit limit (the motor
+        coupling is semi-implicit, so ``MotorBank.max_stable_dt`` no longer bounds dt, but
+        there the linearisation of one step is poor)."""
+        if self.dt > SOIL_DT_LIMIT * (1.0 + 1e-9):
+            warnings.warn(f"dt = {self.dt:g} s is above {SOIL_DT_LIMIT:g} s, the largest step "
+                          "validated for the soil coupling: its lateral response is explicit and "
+                          "rings on soft soil at low speed (see docs/environments.md, 'Physics "
+                          "time step')", RuntimeWarning, stacklevel=3)
         limit = float(np.min(self.motors.max_stable_dt(self.wheel_axle_inertia)))
         if self.control == "speed" and self.dt > 4.0 * limit:
             warnings.warn(f"dt = {self.dt:g} s is more than 4x the motor loop's explicit stability "
