@@ -94,7 +94,8 @@ class RoverEnv(gym.Env):
     control               ``"speed"``             ``speed``: action → wheel speed commands (PI);
                                                   ``torque``: action → wheel torque commands
     control_rate          20.0                    agent decisions per simulated second [Hz]
-    physics_dt            0.005                   physics step [s] (frame skip 1/(rate·dt))
+    physics_dt            0.005                   physics step [s] (frame skip 1/(rate·dt));
+                                                  above 0.005 the soil coupling rings (warned)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
     domain_randomization  False                   randomise the soils per episode
     dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive)
