@@ -444,9 +444,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rover", default=None, help="husky, mer or ugv8 (env config key)")
     ap.add_argument("--config", default=None, help="configs/envs name or YAML path")
-    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+    ap.add_argument("--set", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                     help="env config overrides (JSON values; dotted keys for sub-dicts)")
-    ap.add_argument("--param", nargs="*", default=[], metavar="KEY=VALUE",
+    ap.add_argument("--param", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                     help="policy keyword arguments (JSON values)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     ap.add_argument("--per-episode", action="store_true", help="also print each episode")

@@ -207,3 +207,22 @@ def test_pretrained_model_loads_and_acts(path):
     env.close()
     assert a["steps"] == SHORT["max_episode_steps"] and a["return"] == b["return"]
     assert a["distance_made_good"] > 0.05  # it drives towards the goal from the first second
+
+
+def test_heuristics_cli_keeps_every_set_override(monkeypatch):
+    """`--set a=1 --set b=2` passes both overrides (a repeated flag used to replace the first)."""
+    from agents import heuristics
+
+    seen = {}
+
+    def fake_evaluate(env_id, policy, episodes, seed, env_kwargs, policy_kwargs):
+        seen.update(env_kwargs=env_kwargs, policy_kwargs=policy_kwargs)
+        return {}
+
+    monkeypatch.setattr(heuristics, "evaluate", fake_evaluate)
+    heuristics.main(["--set", "physics_dt=0.0025", "--set", "control=torque",
+                     "observation=privileged", "--param", "cruise=0.5", "--param",
+                     "slip_target=0.2", "--json"])
+    assert seen["env_kwargs"] == {"physics_dt": 0.0025, "control": "torque",
+                                  "observation": "privileged"}
+    assert seen["policy_kwargs"] == {"cruise": 0.5, "slip_target": 0.2}
