@@ -63,8 +63,8 @@ CONTROL_MODES = ("speed", "torque", "current")
 # configuration and the wheels' headings change little over it below 0.2 m/s, the speed below
 # which they are used; a refresh costs ~0.4 ms for MER)
 MASS_REFRESH = 0.05
-# the largest physics step validated for the soil coupling [s]: its lateral and yaw response is
-# explicit, and above 5 ms it rings on soft soil at low speed (Fy alternating sign each step;
+# the largest physics step validated for the soil coupling [s]: above it the coupling rings on
+# soft soil at low speed (in the trap the explicit lateral forces alternate sign each step;
 # measured on the Husky, docs/environments.md "Physics time step": the slip controller escapes
 # SinkageEscape's trap in 96 / 96 / 88 / 62 / 4 % of 24 episodes at dt = 2.5 / 5 / 6.25 / 8.3 /
 # 10 ms and reaches SlopeTraversal's goal in 100 / 100 / 83 / 33 / 8 % of 12)
@@ -333,9 +333,9 @@ class Simulation:
         there the linearisation of one step is poor)."""
         if self.dt > SOIL_DT_LIMIT * (1.0 + 1e-9):
             warnings.warn(f"dt = {self.dt:g} s is above {SOIL_DT_LIMIT:g} s, the largest step "
-                          "validated for the soil coupling: its lateral response is explicit and "
-                          "rings on soft soil at low speed (see docs/environments.md, 'Physics "
-                          "time step')", RuntimeWarning, stacklevel=3)
+                          "validated for the soil coupling: it rings on soft soil at low speed "
+                          "(see docs/environments.md, 'Physics time step')", RuntimeWarning,
+                          stacklevel=3)
         limit = float(np.min(self.motors.max_stable_dt(self.wheel_axle_inertia)))
         if self.control == "speed" and self.dt > 4.0 * limit:
             warnings.warn(f"dt = {self.dt:g} s is more than 4x the motor loop's explicit stability "
