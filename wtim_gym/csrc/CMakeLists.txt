@@ -30,8 +30,10 @@ function(wtim_configure target)
                                              POSITION_INDEPENDENT_CODE ON C_EXTENSIONS OFF)
   if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
     # -fno-math-errno: the library never reads errno, and it lets sin/cos/sqrt inline.
+    # -ffp-contract=off: no fused multiply-add, so that every build and the AVX2 clones of the
+    # integration loops (WTIM__HOT in wtim_internal.h) round alike: bit-identical results.
     target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter -fno-math-errno
-                                             -fno-trapping-math)
+                                             -fno-trapping-math -ffp-contract=off)
   endif()
   find_library(WTIM_LIBM m)
   if(WTIM_LIBM)

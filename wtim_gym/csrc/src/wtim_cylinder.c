@@ -151,7 +151,7 @@ static void line_nodes(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, c
 }
 
 /* Line integral over theta at lateral position y; adds weight * (integrand) into F, M. */
-static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double M[3]) {
+WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double M[3]) {
   const wtimOptions* o = c->opt;
   const double r = c->r;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];

@@ -12,6 +12,24 @@
 #define M_PI 3.14159265358979323846
 #endif
 
+/* WTIM__HOT marks the integration loops (one line of the cylinder, one side face, a chunk of
+ * face points) for function multiversioning: GCC/Clang build an AVX2 clone besides the baseline
+ * x86-64 (SSE2) one and pick one when the library is loaded (a GNU ifunc), and flatten inlines
+ * their callees so that those run in the clone's instruction set too.  The results are
+ * bit-identical between the clones: the build turns off FMA contraction (-ffp-contract=off;
+ * "avx2" does not enable FMA either), the vectoriser reorders no sums without -ffast-math, and
+ * the width of a vector does not change the IEEE result of an element.  Elsewhere (another
+ * compiler, architecture or C library without ifunc) WTIM__HOT is empty: one portable build. */
+#if defined(__GNUC__) && defined(__x86_64__) && defined(__ELF__) && defined(__GLIBC__) && \
+    defined(__has_attribute)
+#if __has_attribute(target_clones) && __has_attribute(flatten)
+#define WTIM__HOT __attribute__((target_clones("avx2", "default"), flatten))
+#endif
+#endif
+#ifndef WTIM__HOT
+#define WTIM__HOT
+#endif
+
 /* Gauss-Legendre table (wtim_gauss_table.c): rule n at offset n(n-1)/2, n = 1..WTIM_MAX_QUAD. */
 extern const double wtim__gauss_x[];
 extern const double wtim__gauss_w[];

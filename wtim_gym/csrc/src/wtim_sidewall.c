@@ -28,7 +28,8 @@ typedef struct faceChunk_ {
 
 /* The integrand at the chunk's points on the face ys (sinkage hf there); adds weight wq times
  * the force and torque. */
-static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[3], double M[3]) {
+WTIM__HOT static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[3],
+                                 double M[3]) {
   const wtimSoil* s = c->soil;
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];
@@ -102,7 +103,7 @@ static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[
  * surface (r - hf)/cos(theta) to the rim r, and is split where the compression speed changes
  * sign (rs* = -vy / (wz sin + wx cos), exact: it is linear in rs) and at the grouser ring r - hg.
  * theta is split where those splits enter or leave the rs range, so every piece is smooth. */
-static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
+WTIM__HOT static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   const wtimOptions* o = c->opt;
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vy = c->v[1], wx = c->w[0], wz = c->w[2];
