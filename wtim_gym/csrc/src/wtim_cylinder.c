@@ -214,15 +214,32 @@ WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, double F[3
          * of eq. (16/18) and of the concave region is the midpoint's */
         const int rear = mid < g.tm, ca = grousers && g.tfca > 0.0 && mid <= g.tfca;
         const int rear_ca = ca && mid < g.tmca;
-        for (i = 0; i < rule.n; i++) {
-          const double t = mid + half * wtim__rule_x(&rule, i);
-          th[m] = t;
-          wq[m] = half * wtim__rule_w(&rule, i);
-          /* the angle whose cosine, less cos(theta_f), is the base of the normal stress
-           * (eq. 16, 18): theta in front of theta_m, theta_eq behind it */
-          ang[m] = g.tf - (t - g.tr) * q;
-          angca[m] = g.tfca - (t - g.tr) * qca;
-          ++m;
+        int i0 = 0;
+        while (i0 < rule.n) {
+          /* the piece's nodes, as many as fit the chunk, in a branch-free loop per rule (the
+           * Gauss one vectorises); the prefixes end at the block's end if the piece is in them */
+          const int cnt = rule.n - i0 < LINE_CHUNK - m ? rule.n - i0 : LINE_CHUNK - m;
+          if (rule.kind == WTIM_QUAD_GAUSS) {
+            for (i = 0; i < cnt; i++) {
+              const double t = mid + half * rule.gx[i0 + i];
+              th[m + i] = t;
+              wq[m + i] = half * rule.gw[i0 + i];
+              /* the angle whose cosine, less cos(theta_f), is the base of the normal stress
+               * (eq. 16, 18): theta in front of theta_m, theta_eq behind it */
+              ang[m + i] = g.tf - (t - g.tr) * q;
+              angca[m + i] = g.tfca - (t - g.tr) * qca;
+            }
+          } else {
+            for (i = 0; i < cnt; i++) {
+              const double t = mid + half * wtim__rule_x(&rule, i0 + i);
+              th[m + i] = t;
+              wq[m + i] = half * wtim__rule_w(&rule, i0 + i);
+              ang[m + i] = g.tf - (t - g.tr) * q;
+              angca[m + i] = g.tfca - (t - g.tr) * qca;
+            }
+          }
+          m += cnt;
+          i0 += cnt;
           if (rear) nrear = m;
           if (rear_ca) nrca = m;
           if (ca) nca = m;

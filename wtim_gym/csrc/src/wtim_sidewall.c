@@ -170,12 +170,22 @@ WTIM__HOT static void face_integral(wtimCtx* c, double ys, double F[3], double M
         const int nblk = rt.n - i0 < WTIM_MAX_QUAD ? rt.n - i0 : WTIM_MAX_QUAD;
         double thb[WTIM_MAX_QUAD], wb[WTIM_MAX_QUAD], sb[WTIM_MAX_QUAD], cb[WTIM_MAX_QUAD],
             r0b[WTIM_MAX_QUAD];
+        if (rt.kind == WTIM_QUAD_GAUSS) { /* branch-free: the rule's kind is tested once */
+          for (i = 0; i < nblk; i++) {
+            thb[i] = half * rt.gx[i0 + i];
+            wb[i] = half * rt.gw[i0 + i];
+          }
+        } else {
+          for (i = 0; i < nblk; i++) {
+            thb[i] = half * wtim__rule_x(&rt, i0 + i);
+            wb[i] = half * wtim__rule_w(&rt, i0 + i);
+          }
+        }
         for (i = 0; i < nblk; i++) {
-          const double u = half * wtim__rule_x(&rt, i0 + i);
+          const double u = thb[i];
           double su, cu;
           wtim__sincos_series(u, &su, &cu);
           thb[i] = mid + u;
-          wb[i] = half * wtim__rule_w(&rt, i0 + i);
           sb[i] = sm * cu + cm * su;
           cb[i] = cm * cu - sm * su;
           r0b[i] = (r - hf) / cb[i];
