@@ -13,17 +13,18 @@
 #endif
 
 /* WTIM__HOT marks the integration loops (one line of the cylinder, one side face, a chunk of
- * face points) for function multiversioning: GCC/Clang build an AVX2 clone besides the baseline
- * x86-64 (SSE2) one and pick one when the library is loaded (a GNU ifunc), and flatten inlines
- * their callees so that those run in the clone's instruction set too.  The results are
- * bit-identical between the clones: the build turns off FMA contraction (-ffp-contract=off;
- * "avx2" does not enable FMA either), the vectoriser reorders no sums without -ffast-math, and
- * the width of a vector does not change the IEEE result of an element.  Elsewhere (another
- * compiler, architecture or C library without ifunc) WTIM__HOT is empty: one portable build. */
+ * face points) for function multiversioning: GCC/Clang build AVX-512F and AVX2 clones besides
+ * the baseline x86-64 (SSE2) one and pick one when the library is loaded (a GNU ifunc), and
+ * flatten inlines their callees so that those run in the clone's instruction set too.  The
+ * results are bit-identical between the clones: the build turns off FMA contraction
+ * (-ffp-contract=off; "avx2" and "avx512f" do not enable FMA either), the vectoriser reorders no
+ * sums without -ffast-math, and the width of a vector does not change the IEEE result of an
+ * element.  Elsewhere (another compiler, architecture or C library without ifunc) WTIM__HOT is
+ * empty: one portable build. */
 #if defined(__GNUC__) && defined(__x86_64__) && defined(__ELF__) && defined(__GLIBC__) && \
     defined(__has_attribute)
 #if __has_attribute(target_clones) && __has_attribute(flatten)
-#define WTIM__HOT __attribute__((target_clones("avx2", "default"), flatten))
+#define WTIM__HOT __attribute__((target_clones("avx512f", "avx2", "default"), flatten))
 #endif
 #endif
 #ifndef WTIM__HOT
