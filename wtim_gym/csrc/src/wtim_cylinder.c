@@ -16,14 +16,19 @@ typedef struct lineGeom_ {
   double ctf, stf, ctfca;             /* cos/sin of tf, cos of tfca                      -       */
 } lineGeom;
 
-static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
-  const wtimOptions* o = c->opt;
+/* Sinkage at y, clamped to [0, hf_max] (flagging the upper clamp). */
+static double line_sinkage(wtimCtx* c, double y) {
   double hf = c->hf0 - y * c->tan_a;
   if (hf > c->hf_max) {
     hf = c->hf_max;
     c->flags |= WTIM_FLAG_SINK_CLAMPED;
   }
-  if (hf < 0.0) hf = 0.0;
+  return hf < 0.0 ? 0.0 : hf;
+}
+
+static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
+  const wtimOptions* o = c->opt;
+  const double hf = line_sinkage(c, y);
   g->hf = hf;
   g->ctf = 1.0 - hf / c->r;
   g->tf = wtim__acos(g->ctf);
@@ -42,6 +47,17 @@ static void line_geometry(wtimCtx* c, double y, lineGeom* g) {
     g->tfca = 0.0;
   }
   g->tmca = c->am * g->tfca;
+}
+
+/* theta_f (front) or theta_r at y as line_geometry finds them, 0 where the sinkage is 0. */
+static double line_edge(wtimCtx* c, double y, int front) {
+  const double hf = line_sinkage(c, y);
+  double tf;
+  if (!(hf > 0.0)) return 0.0;
+  if (!front && c->opt->exit_model != WTIM_EXIT_LINEAR)
+    return -wtim__acos(1.0 - c->lam * hf / c->r);
+  tf = wtim__acos(1.0 - hf / c->r);
+  return front ? tf : c->bfac * tf;
 }
 
 /* Integration nodes are processed in chunks of this many, stage by stage over arrays (node
@@ -150,8 +166,10 @@ static void line_nodes(const wtimCtx* c, const lineGeom* g, lineCtx* L, int m, c
   line_chunk(c, g, L, m, th, wq, st, ct, sig);
 }
 
-/* Line integral over theta at lateral position y; adds weight * (integrand) into F, M. */
-WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, double F[3], double M[3]) {
+/* Line integral over theta at lateral position y, whose geometry is *gy (line_geometry); adds
+ * weight * (integrand) into F, M. */
+WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, const lineGeom* gy,
+                                    double F[3], double M[3]) {
   const wtimOptions* o = c->opt;
   const double r = c->r;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];
@@ -160,12 +178,11 @@ WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, double F[3
   const int grousers = c->hg > 0.0;
   double pts[12];
   int np, k, p, i, m = 0;
-  lineGeom g;
+  const lineGeom g = *gy;
   wtimRule rule;
   lineCtx L;
   double th[LINE_CHUNK], wq[LINE_CHUNK];
 
-  line_geometry(c, y, &g);
   if (!(g.hf > 0.0)) return;
 
   pts[0] = g.tr;
@@ -277,7 +294,7 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
           1e-9 * (fabs(c->v[0]) + fabs(c->w[1]) * c->r + c->opt->v_eps)) {
     /* stresses independent of y (to 1e-9: a multibody code's round-off in the yaw rate or the
      * normal must not switch on the 2-D integral): one line, exact across the width */
-    line_integral(c, 0.0, c->b, F, M);
+    line_integral(c, 0.0, c->b, &g0, F, M);
     return;
   }
   {
@@ -306,19 +323,27 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
         /* on a side slope theta_f, theta_r depend on y: refine the crossing twice (stopping
          * early at a fixed point; the first pass is at y = 0, whose geometry is g0) */
         const int nit = c->tan_a != 0.0 && k != 1 && k < 3 ? 3 : 1;
+        double tb = 0.0;
         for (it = 0; it < nit; it++) {
-          double tb, st, ct, den, ynew;
+          const double tb_prev = tb;
+          double st, ct, den, ynew;
           if (k >= 3) {
             tb = lat[k - 3];
           } else if (k == 1) {
             tb = 0.0;
+          } else if (it > 0) {
+            tb = line_edge(c, yk, k == 2);
+            /* the same angle gives the same crossing: a fixed point (as ynew == yk below) */
+            if (tb == tb_prev) break;
           } else {
-            lineGeom gk;
-            if (it > 0) line_geometry(c, yk, &gk);
-            else gk = g0;
-            tb = gk.hf > 0.0 ? (k == 0 ? gk.tr : gk.tf) : 0.0;
+            tb = g0.hf > 0.0 ? (k == 0 ? g0.tr : g0.tf) : 0.0;
           }
-          wtim__sincos_small(tb, &st, &ct);
+          if (tb == 0.0) { /* the series at 0, exactly */
+            st = tb;
+            ct = 1.0;
+          } else {
+            wtim__sincos_small(tb, &st, &ct);
+          }
           den = c->w[2] * ct - c->w[0] * st;
           ok = den != 0.0;
           if (!ok) break;
@@ -335,8 +360,17 @@ void wtim__cylinder(wtimCtx* c, double F[3], double M[3], double* th_f, double* 
       const double mid = 0.5 * (y0 + y1), half = 0.5 * (y1 - y0);
       if (!(half > 0.0)) continue;
       if (!(c->hf0 - mid * c->tan_a > 0.0)) continue; /* piece lifted off */
-      for (i = 0; i < rule.n; i++)
-        line_integral(c, mid + half * rule.gx[i], half * rule.gw[i], F, M);
+      {
+        /* the piece's lines: geometry first, for all of them (their chains of divisions, sqrt
+         * and acos overlap), then the integrals */
+        double yl[WTIM_MAX_QUAD];
+        lineGeom gl[WTIM_MAX_QUAD];
+        for (i = 0; i < rule.n; i++) {
+          yl[i] = mid + half * rule.gx[i];
+          line_geometry(c, yl[i], &gl[i]);
+        }
+        for (i = 0; i < rule.n; i++) line_integral(c, yl[i], half * rule.gw[i], &gl[i], F, M);
+      }
     }
   }
 }
