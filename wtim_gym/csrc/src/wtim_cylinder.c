@@ -223,7 +223,7 @@ WTIM__HOT static void line_integral(wtimCtx* c, double y, double wgt, const line
     int nrear = 0, nrca = 0, nca = 0; /* lengths of the chunk's prefixes (pieces are in order) */
     for (k = 0; k + 1 < np; k++) {
       const double seg0 = pts[k], seg1 = pts[k + 1];
-      const double hp = (seg1 - seg0) / (double)o->panels;
+      const double hp = o->panels == 1 ? seg1 - seg0 : (seg1 - seg0) / (double)o->panels;
       if (!(hp > 0.0)) continue;
       for (p = 0; p < o->panels; p++) {
         const double mid = seg0 + (p + 0.5) * hp, half = 0.5 * hp;

@@ -76,7 +76,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "modulus must be > 0 (kc = %g, b = %g, kphi = %g)",
                         k, soil->kc, wheel->b, soil->kphi);
     c->ctip = wtim__exp(c->n * wtim__log_any(r)) * k;
-    c->cca = wtim__exp(c->n * wtim__log_any(c->r0)) * k;
+    c->cca = wheel->hg > 0.0 ? wtim__exp(c->n * wtim__log_any(c->r0)) * k : c->ctip;
   } else {
     const double k = soil->c * soil->kc_r + soil->gamma * wheel->b * soil->kphi_r;
     if (!(k > 0.0))
@@ -85,7 +85,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "invalid: Reece's modulus must be > 0",
                         k);
     c->ctip = wtim__exp(c->n * wtim__log_any(r / wheel->b)) * k;
-    c->cca = wtim__exp(c->n * wtim__log_any(c->r0 / wheel->b)) * k;
+    c->cca = wheel->hg > 0.0 ? wtim__exp(c->n * wtim__log_any(c->r0 / wheel->b)) * k : c->ctip;
   }
   {
     /* phi in [0, 1.4] (checked): tan(phi), and tan(45 deg + phi/2) = (1 + sin phi) / cos phi */

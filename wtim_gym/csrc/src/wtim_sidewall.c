@@ -158,7 +158,7 @@ WTIM__HOT static void face_integral(wtimCtx* c, double ys, double F[3], double M
   wtim__rule(o->quadrature, o->n_theta, &rt);
   P.m = 0;
   for (q = 0; q + 1 < np; q++) {
-    const double hp = (pts[q + 1] - pts[q]) / (double)o->panels;
+    const double d = pts[q + 1] - pts[q], hp = o->panels == 1 ? d : d / (double)o->panels;
     if (!(hp > 0.0)) continue;
     for (p = 0; p < o->panels; p++) {
       const double mid = pts[q] + (p + 0.5) * hp, half = 0.5 * hp;
