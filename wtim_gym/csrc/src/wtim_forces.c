@@ -150,8 +150,13 @@ static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wti
             state->normal[2] * state->normal[2]);
   ny = state->normal[1] / nn;
   nz = state->normal[2] / nn;
-  out->slip_angle = fabs(state->v[0]) > 0.0 ? wtim__atan_right(state->v[1], fabs(state->v[0]))
-                                           : atan2(state->v[1], fabs(state->v[0]));
+  /* atan2(+-0, x >= 0) is +-0, which wtim__atan_right also gives (as its chain of divisions,
+   * sqrt and asin kernel would take long to find) */
+  if (state->v[1] == 0.0)
+    out->slip_angle = state->v[1];
+  else
+    out->slip_angle = fabs(state->v[0]) > 0.0 ? wtim__atan_right(state->v[1], fabs(state->v[0]))
+                                             : atan2(state->v[1], fabs(state->v[0]));
   if (nz < WTIM__MIN_NORMAL_Z) {
     int skid;
     out->slip = slip_ratio(state->v[0], state->w[1] * wheel->r,
