@@ -20,9 +20,9 @@
  * (-ffp-contract=off; "avx2" and "avx512f" do not enable FMA either), the vectoriser reorders no
  * sums without -ffast-math, and the width of a vector does not change the IEEE result of an
  * element.  Elsewhere (another compiler, architecture or C library without ifunc) WTIM__HOT is
- * empty: one portable build. */
-#if defined(__GNUC__) && defined(__x86_64__) && defined(__ELF__) && defined(__GLIBC__) && \
-    defined(__has_attribute)
+ * empty: one portable build; -DWTIM__HOT= makes it empty anyway (to test the plain builds). */
+#if !defined(WTIM__HOT) && defined(__GNUC__) && defined(__x86_64__) && defined(__ELF__) && \
+    defined(__GLIBC__) && defined(__has_attribute)
 #if __has_attribute(target_clones) && __has_attribute(flatten)
 #define WTIM__HOT __attribute__((target_clones("avx512f", "avx2", "default"), flatten))
 #endif
