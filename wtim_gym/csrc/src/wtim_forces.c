@@ -76,7 +76,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "modulus must be > 0 (kc = %g, b = %g, kphi = %g)",
                         k, soil->kc, wheel->b, soil->kphi);
     c->ctip = wtim__exp(c->n * wtim__log_any(r)) * k;
-    c->cca = wtim__exp(c->n * wtim__log_any(c->r0)) * k;
+    c->cca = wheel->hg > 0.0 ? wtim__exp(c->n * wtim__log_any(c->r0)) * k : c->ctip;
   } else {
     const double k = soil->c * soil->kc_r + soil->gamma * wheel->b * soil->kphi_r;
     if (!(k > 0.0))
@@ -85,7 +85,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
                         "invalid: Reece's modulus must be > 0",
                         k);
     c->ctip = wtim__exp(c->n * wtim__log_any(r / wheel->b)) * k;
-    c->cca = wtim__exp(c->n * wtim__log_any(c->r0 / wheel->b)) * k;
+    c->cca = wheel->hg > 0.0 ? wtim__exp(c->n * wtim__log_any(c->r0 / wheel->b)) * k : c->ctip;
   }
   {
     /* phi in [0, 1.4] (checked): tan(phi), and tan(45 deg + phi/2) = (1 + sin phi) / cos phi */
@@ -150,8 +150,13 @@ static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wti
             state->normal[2] * state->normal[2]);
   ny = state->normal[1] / nn;
   nz = state->normal[2] / nn;
-  out->slip_angle = fabs(state->v[0]) > 0.0 ? wtim__atan_right(state->v[1], fabs(state->v[0]))
-                                           : atan2(state->v[1], fabs(state->v[0]));
+  /* atan2(+-0, x >= 0) is +-0, which wtim__atan_right also gives (as its chain of divisions,
+   * sqrt and asin kernel would take long to find) */
+  if (state->v[1] == 0.0)
+    out->slip_angle = state->v[1];
+  else
+    out->slip_angle = fabs(state->v[0]) > 0.0 ? wtim__atan_right(state->v[1], fabs(state->v[0]))
+                                             : atan2(state->v[1], fabs(state->v[0]));
   if (nz < WTIM__MIN_NORMAL_Z) {
     int skid;
     out->slip = slip_ratio(state->v[0], state->w[1] * wheel->r,

@@ -28,7 +28,8 @@ typedef struct faceChunk_ {
 
 /* The integrand at the chunk's points on the face ys (sinkage hf there); adds weight wq times
  * the force and torque. */
-static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[3], double M[3]) {
+WTIM__HOT static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[3],
+                                 double M[3]) {
   const wtimSoil* s = c->soil;
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vx = c->v[0], vy = c->v[1], vz = c->v[2];
@@ -102,7 +103,7 @@ static void face_chunk(wtimCtx* c, double ys, double hf, faceChunk* P, double F[
  * surface (r - hf)/cos(theta) to the rim r, and is split where the compression speed changes
  * sign (rs* = -vy / (wz sin + wx cos), exact: it is linear in rs) and at the grouser ring r - hg.
  * theta is split where those splits enter or leave the rs range, so every piece is smooth. */
-static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
+WTIM__HOT static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   const wtimOptions* o = c->opt;
   const double r = c->r, sg = ys > 0.0 ? 1.0 : -1.0;
   const double vy = c->v[1], wx = c->w[0], wz = c->w[2];
@@ -157,7 +158,7 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
   wtim__rule(o->quadrature, o->n_theta, &rt);
   P.m = 0;
   for (q = 0; q + 1 < np; q++) {
-    const double hp = (pts[q + 1] - pts[q]) / (double)o->panels;
+    const double d = pts[q + 1] - pts[q], hp = o->panels == 1 ? d : d / (double)o->panels;
     if (!(hp > 0.0)) continue;
     for (p = 0; p < o->panels; p++) {
       const double mid = pts[q] + (p + 0.5) * hp, half = 0.5 * hp;
@@ -169,12 +170,22 @@ static void face_integral(wtimCtx* c, double ys, double F[3], double M[3]) {
         const int nblk = rt.n - i0 < WTIM_MAX_QUAD ? rt.n - i0 : WTIM_MAX_QUAD;
         double thb[WTIM_MAX_QUAD], wb[WTIM_MAX_QUAD], sb[WTIM_MAX_QUAD], cb[WTIM_MAX_QUAD],
             r0b[WTIM_MAX_QUAD];
+        if (rt.kind == WTIM_QUAD_GAUSS) { /* branch-free: the rule's kind is tested once */
+          for (i = 0; i < nblk; i++) {
+            thb[i] = half * rt.gx[i0 + i];
+            wb[i] = half * rt.gw[i0 + i];
+          }
+        } else {
+          for (i = 0; i < nblk; i++) {
+            thb[i] = half * wtim__rule_x(&rt, i0 + i);
+            wb[i] = half * wtim__rule_w(&rt, i0 + i);
+          }
+        }
         for (i = 0; i < nblk; i++) {
-          const double u = half * wtim__rule_x(&rt, i0 + i);
+          const double u = thb[i];
           double su, cu;
           wtim__sincos_series(u, &su, &cu);
           thb[i] = mid + u;
-          wb[i] = half * wtim__rule_w(&rt, i0 + i);
           sb[i] = sm * cu + cm * su;
           cb[i] = cm * cu - sm * su;
           r0b[i] = (r - hf) / cb[i];
