@@ -48,7 +48,8 @@ TARGET_RATIO = 2.0
 
 
 class _TimedCoupler:
-    """Delegates to the C Coupler, timing ``compute``, ``deform`` and ``drive``."""
+    """Delegates to the C Coupler, timing ``compute`` (or ``compute_rigid``), ``deform`` and
+    ``drive``."""
 
     def __init__(self, inner) -> None:
         self._inner = inner
@@ -58,6 +59,13 @@ class _TimedCoupler:
     def compute(self, states, *want_tuples):
         t0 = time.perf_counter()
         out = self._inner.compute(states, *want_tuples)
+        self.t_compute += time.perf_counter() - t0
+        self.calls += 1
+        return out
+
+    def compute_rigid(self, *args):  # the rigid chassis' compute (wheel states from the base)
+        t0 = time.perf_counter()
+        out = self._inner.compute_rigid(*args)
         self.t_compute += time.perf_counter() - t0
         self.calls += 1
         return out

@@ -275,7 +275,9 @@ def test_reset_step_info_contract(env_id):
                 arr = np.asarray(info[key])
                 assert arr.shape == (n_w,), key
                 assert np.all(np.isfinite(arr)), key
-            assert np.all(np.asarray(info["sinkage"]) >= 0.0)
+            # mid-plane sinkage: below the rim's radius; negative where the mid-plane is above
+            # the surface (a wheel lifting off, or touching only with a side)
+            assert np.all(np.asarray(info["sinkage"]) < u._wheel_radii)
             if terminated or truncated:
                 break
     finally:

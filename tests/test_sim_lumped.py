@@ -80,3 +80,50 @@ def test_lumped_step_equals_per_wheel_step(rover, drop, steps):
     np.testing.assert_allclose(sa, sb, rtol=0, atol=1e-9)
     a.close()
     b.close()
+
+
+@pytest.mark.parametrize("rover", ["husky", "ugv8"])
+def test_rigid_wheel_states_equal_bullets_link_states(rover):
+    """compute_rigid (wheel states from the base's pose and velocity and the joint speeds)
+    gives getLinkStates' forces to round-off, in a turn on a soft patch."""
+    n = 4 if rover == "husky" else 8
+    a, _ = _pair(rover, 120, np.linspace(1.0, 5.0, n))
+    p, cid, body, c = a.p, a.cid, a.rover.body, a._coupler
+    links = p.getLinkStates(body, a._wheel_links, 1, 1, cid)
+    c.compute(links, False)
+    r_links = np.zeros((n, 16))
+    c.results(r_links)
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+    lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
+    c.compute_rigid(pos, orn, lin, ang, p.getJointStates(body, a._driven, physicsClientId=cid))
+    r_rigid = np.zeros((n, 16))
+    c.results(r_rigid)
+    assert np.abs(r_links[:, 2]).max() > 10.0 and np.abs(r_links[:, 7]).max() > 1e-3  # loaded,
+    scale = np.abs(r_links).max(axis=0) + 1e-12                                         # turning
+    np.testing.assert_allclose(r_rigid / scale, r_links / scale, rtol=0, atol=1e-9)
+
+
+def test_rigid_setup_is_validated():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = Simulation("husky")
+    c = sim._coupler
+    good_o, good_a, good_j = np.zeros((4, 3)), np.tile([0.0, 1.0, 0.0], (4, 1)), np.arange(4)
+    with pytest.raises(ValueError, match=r"\(4, 3\)"):
+        c.set_rigid(np.zeros((3, 3)), good_a, good_j)
+    with pytest.raises(ValueError, match="unit axle"):
+        c.set_rigid(good_o, 2.0 * good_a, good_j)
+    with pytest.raises(ValueError, match="joint index"):
+        c.set_rigid(good_o, good_a, np.array([0, 1, 2, 4]))
+    with pytest.raises(ValueError, match="joint_states has 3 entries"):
+        c.compute_rigid((0, 0, 0.5), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0), [(0.0, 0.0)] * 3)
+    # a failed call stores nothing: the rover steps as a fresh one does
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fresh = Simulation("husky")
+    for s in (sim, fresh):
+        s.set_wheel_commands(np.full(4, 2.0))
+        s.step(40)
+    np.testing.assert_array_equal(_state(sim), _state(fresh))
+    sim.close()
+    fresh.close()

@@ -110,9 +110,10 @@ class RoverEnv(gym.Env):
     ``power`` / ``power_regen`` [W] (propulsion bus power, without / with regeneration credited),
     ``energy`` / ``energy_regen`` / ``hotel_energy`` [J] (cumulative in the episode),
     ``distance`` [m] (path length), ``distance_made_good`` [m] (towards the goal), per wheel
-    ``slip`` [-] and ``sinkage`` [m], per motor ``motor_current`` [A], ``motor_torque`` [N m,
-    wheel side], ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor
-    side], ``is_success``, ``time`` [s], and the episode totals so far ``episode_energy`` [J],
+    ``slip`` [-] and ``sinkage`` [m] (at the mid-plane; negative where that is above the
+    surface), per motor ``motor_current`` [A], ``motor_torque`` [N m, wheel side],
+    ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor side],
+    ``is_success``, ``time`` [s], and the episode totals so far ``episode_energy`` [J],
     ``episode_energy_per_metre`` [J/m] and ``episode_cost_of_transport`` [-] (inf until the
     rover has made good > 1 µm; at the last step they are the episode's totals).
     """

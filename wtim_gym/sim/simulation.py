@@ -174,6 +174,8 @@ class Simulation:
         self._driven_pos = [self._wheel_links.index(j) for j in self._driven]
         self._setup_motors()
         self._lumped = self._can_lump()
+        if self._lumped:
+            self._setup_rigid()
         self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
         self._lumped_step = self._make_lumped_step()
         self._readout = np.zeros((len(self._wheel_links), 16))
@@ -261,6 +263,22 @@ class Simulation:
             if math.hypot(com_local[0], com_local[2]) > 1e-9:
                 return False
         return True
+
+    def _setup_rigid(self) -> None:
+        """The wheels' centres and axles in the base's inertial frame, for
+        ``Coupler.compute_rigid`` (a rigid chassis: both are fixed there, whatever the wheels'
+        joint angles)."""
+        p, cid, body = self.p, self.cid, self.rover.body
+        bpos, born = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+        Rb = np.array(p.getMatrixFromQuaternion(born)).reshape(3, 3)
+        offsets, axles = [], []
+        for s in p.getLinkStates(body, self._wheel_links, computeForwardKinematics=1,
+                                 physicsClientId=cid):
+            Rl = np.array(p.getMatrixFromQuaternion(s[1])).reshape(3, 3)
+            offsets.append(Rb.T @ (np.asarray(s[0]) - np.asarray(bpos)))
+            axles.append(Rb.T @ Rl[:, 1])  # the joint axis is the link's y (_can_lump)
+        self._coupler.set_rigid(np.array(offsets), np.array(axles),
+                                np.array([self._driven.index(j) for j in self._wheel_links]))
 
     def _setup_belly(self) -> None:
         """Sample points on the chassis collision box (bottom grid and all corners)."""
@@ -442,31 +460,33 @@ class Simulation:
 
     def _make_lumped_step(self) -> Callable[[], None]:
         """The lumped physics step as a closure over the bound Bullet and coupler calls (the
-        attribute lookups and keyword parsing of a method cost ~10 % of a Husky step)."""
+        attribute lookups and keyword parsing of a method cost ~10 % of a Husky step). The
+        wheels' states come from the base's pose and velocity and the joint speeds
+        (``Coupler.compute_rigid``), not from ``getLinkStates``' forward kinematics: 4 Bullet
+        reads instead of 4 + n link states, the same states to round-off."""
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
-        get_links, get_base = p.getLinkStates, p.getBasePositionAndOrientation
-        get_vel, get_joints = p.getBaseVelocity, p.getJointStates
+        get_base, get_vel, get_joints = (p.getBasePositionAndOrientation, p.getBaseVelocity,
+                                         p.getJointStates)
         apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
         set_joints, step_sim = p.setJointMotorControlArray, p.stepSimulation
-        compute, drive = coupler.compute, coupler.drive
+        compute, drive = coupler.compute_rigid, coupler.drive
         belly_near, belly, advance = coupler.belly_near, coupler.belly, self._after_step
-        links, driven, cmd, mode, dt = self._wheel_links, self._driven, self._cmd, self._mode, \
-            self.dt
+        driven, cmd, mode, dt = self._driven, self._cmd, self._mode, self.dt
         wf, torque_control = p.WORLD_FRAME, p.TORQUE_CONTROL
 
         def step() -> None:
-            states = get_links(body, links, 1, 1, cid)  # velocities, forward kinematics
+            base_pos, base_orn = get_base(body, cid)
+            lin, ang = get_vel(body, cid)
+            joints = get_joints(body, driven, cid)
             try:
-                compute(states, False)
+                compute(base_pos, base_orn, lin, ang, joints)
             except ValueError as exc:
                 raise SimulationError(f"soil model rejected the wheel state ({exc}); the "
                                       "physics has diverged, reset the simulation") from None
-            base_pos, base_orn = get_base(body, cid)
             if self.belly_enabled and belly_near(base_pos, base_orn):
-                lin, ang = get_vel(body, cid)
                 belly(base_pos, base_orn, lin, ang)  # summed into drive()'s base force
             try:
-                tau, force, torque = drive(get_joints(body, driven, cid), cmd, mode, dt, base_pos)
+                tau, force, torque = drive(joints, cmd, mode, dt, base_pos)
             except ValueError as exc:
                 raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the "
                                       "physics has diverged, reset the simulation") from None

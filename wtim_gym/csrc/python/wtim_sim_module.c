@@ -56,6 +56,10 @@ typedef struct {
   double* mob_work;                   /* (2n, 2n + 1) system, (n, 8) per-wheel slopes        */
   int mob_have_hist;
   int have_state;
+  /* rigid chassis (set_rigid): each wheel's centre and axle in the base's inertial frame and
+   * its joint's index in drive()'s joint states, for compute_rigid */
+  double* rigid;                      /* (n, 6) centre offset from the base's COM [m], axle   */
+  int* rigid_joint;                   /* (n,) index of the wheel's joint state                 */
   /* belly */
   int nb;
   double* belly_local;                /* (nb, 3) points in the base frame */
@@ -101,6 +105,8 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->mob_pre);
   PyMem_Free(self->mob_hist);
   PyMem_Free(self->mob_work);
+  PyMem_Free(self->rigid);
+  PyMem_Free(self->rigid_joint);
   PyMem_Free(self->belly_local);
   PyMem_Free(self->belly_area);
   PyMem_Free(self->belly_buf);
@@ -308,6 +314,8 @@ PyDoc_STRVAR(compute_doc,
              "torques about the centres [N m], ready for applyExternalForce/Torque; with\n"
              "want_tuples false (drive()'s lumped mode uses the stored values) returns None.");
 
+static int compute_core(Coupler* self);
+
 static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
   PyObject* f;
   int want = 1;
@@ -320,9 +328,7 @@ static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_
   const int n = self->n;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n,
          *force = w + 3 * n, *torque = force + 3 * n;
-  int i, bad;
-  wtimError err;
-  wtimStatus st;
+  int i;
   PyObject *P = NULL, *F = NULL, *T = NULL;
   if (!f) return NULL;
   if (PySequence_Fast_GET_SIZE(f) != n) {
@@ -350,9 +356,45 @@ static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_
       return NULL;
     }
     quat_rotate(q, ey, axle + 3 * i);
-    self->soil_idx[i] = soil_at(self, pos[3 * i], pos[3 * i + 1]);
   }
   Py_DECREF(f);
+  if (compute_core(self) < 0) return NULL;
+  if (!want) Py_RETURN_NONE;
+  P = PyTuple_New(n);
+  F = PyTuple_New(n);
+  T = PyTuple_New(n);
+  if (!P || !F || !T) goto fail;
+  for (i = 0; i < n; i++) {
+    PyObject *a = tuple3(pos + 3 * i), *b = tuple3(force + 3 * i), *c = tuple3(torque + 3 * i);
+    if (!a || !b || !c) {
+      Py_XDECREF(a);
+      Py_XDECREF(b);
+      Py_XDECREF(c);
+      goto fail;
+    }
+    PyTuple_SET_ITEM(P, i, a);
+    PyTuple_SET_ITEM(F, i, b);
+    PyTuple_SET_ITEM(T, i, c);
+  }
+  return Py_BuildValue("(NNN)", P, F, T);
+fail:
+  Py_XDECREF(P);
+  Py_XDECREF(F);
+  Py_XDECREF(T);
+  return NULL;
+}
+
+/* The soil forces of the wheel states in buf (centres, axles, velocities): WTIM on the grid,
+ * the planar states and x2 axes for drive()'s implicit steps, the normal damping.  0, or -1
+ * with a ValueError set. */
+static int compute_core(Coupler* self) {
+  const int n = self->n;
+  double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n,
+         *force = w + 3 * n, *torque = force + 3 * n;
+  int i, bad;
+  wtimError err;
+  wtimStatus st;
+  for (i = 0; i < n; i++) self->soil_idx[i] = soil_at(self, pos[3 * i], pos[3 * i + 1]);
   self->grid.h = (const double*)PyArray_DATA(self->heights);
   self->belly_fresh = 0;
   st = wtim_forces_world(n, &self->grid, self->soils, self->soil_idx, self->wheels, NULL,
@@ -360,7 +402,7 @@ static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_
   if (st != WTIM_OK) {
     self->have_state = 0;
     PyErr_Format(PyExc_ValueError, "wheel %d: %s", bad, err.msg);
-    return NULL;
+    return -1;
   }
   self->have_state = 1;
   /* per wheel in contact, from one grid query: the ground normal (damping below), the x2 axis
@@ -414,29 +456,130 @@ static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_
     if (self->planar_ok[i])
       X[3] = force[3 * i] * X[0] + force[3 * i + 1] * X[1] + force[3 * i + 2] * X[2];
   }
-  if (!want) Py_RETURN_NONE;
-  P = PyTuple_New(n);
-  F = PyTuple_New(n);
-  T = PyTuple_New(n);
-  if (!P || !F || !T) goto fail;
-  for (i = 0; i < n; i++) {
-    PyObject *a = tuple3(pos + 3 * i), *b = tuple3(force + 3 * i), *c = tuple3(torque + 3 * i);
-    if (!a || !b || !c) {
-      Py_XDECREF(a);
-      Py_XDECREF(b);
-      Py_XDECREF(c);
+  return 0;
+}
+
+PyDoc_STRVAR(set_rigid_doc,
+             "set_rigid(offsets, axles, joint_index)\n\n"
+             "For a rigid chassis (compute_rigid): per wheel (n,), its centre's offset from the\n"
+             "base's centre of mass in the base's inertial frame (n, 3) [m], its axle (the\n"
+             "joint axis, unit) in that frame (n, 3), and the index (n,) of its joint in the\n"
+             "joint states passed to compute_rigid.");
+
+static PyObject* coupler_set_rigid(Coupler* self, PyObject* args) {
+  PyObject *po, *pa, *pj;
+  PyArrayObject *o = NULL, *a = NULL, *j = NULL;
+  const int n = self->n;
+  int i, k;
+  if (!PyArg_ParseTuple(args, "OOO", &po, &pa, &pj)) return NULL;
+  o = (PyArrayObject*)PyArray_FROMANY(po, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  a = (PyArrayObject*)PyArray_FROMANY(pa, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  j = (PyArrayObject*)PyArray_FROMANY(pj, NPY_LONG, 1, 1, NPY_ARRAY_CARRAY_RO);
+  if (!o || !a || !j) goto fail;
+  if (PyArray_DIM(o, 0) != n || PyArray_DIM(o, 1) != 3 || PyArray_DIM(a, 0) != n ||
+      PyArray_DIM(a, 1) != 3 || PyArray_DIM(j, 0) != n) {
+    PyErr_Format(PyExc_ValueError, "set_rigid: offsets and axles must be (%d, 3) and joint_index "
+                 "(%d,)", n, n);
+    goto fail;
+  }
+  for (i = 0; i < n; i++) { /* all checked before anything is stored */
+    const double* oi = (const double*)PyArray_DATA(o) + 3 * i;
+    const double* ai = (const double*)PyArray_DATA(a) + 3 * i;
+    const long ji = ((const long*)PyArray_DATA(j))[i];
+    const double an = sqrt(ai[0] * ai[0] + ai[1] * ai[1] + ai[2] * ai[2]);
+    if (!(fabs(an - 1.0) < 1e-6) || ji < 0 || ji >= n || !isfinite(oi[0]) || !isfinite(oi[1]) ||
+        !isfinite(oi[2])) {
+      PyErr_Format(PyExc_ValueError, "set_rigid: wheel %d needs a finite offset, a unit axle "
+                   "(norm %g) and a joint index in [0, %d) (got %ld)", i, an, n, ji);
       goto fail;
     }
-    PyTuple_SET_ITEM(P, i, a);
-    PyTuple_SET_ITEM(F, i, b);
-    PyTuple_SET_ITEM(T, i, c);
   }
-  return Py_BuildValue("(NNN)", P, F, T);
+  if (!self->rigid) self->rigid = PyMem_Malloc(sizeof(double) * 6 * (size_t)n);
+  if (!self->rigid_joint) self->rigid_joint = PyMem_Malloc(sizeof(int) * (size_t)n);
+  if (!self->rigid || !self->rigid_joint) {
+    PyErr_NoMemory();
+    goto fail;
+  }
+  for (i = 0; i < n; i++) {
+    const double* oi = (const double*)PyArray_DATA(o) + 3 * i;
+    const double* ai = (const double*)PyArray_DATA(a) + 3 * i;
+    for (k = 0; k < 3; k++) {
+      self->rigid[6 * i + k] = oi[k];
+      self->rigid[6 * i + 3 + k] = ai[k];
+    }
+    self->rigid_joint[i] = (int)((const long*)PyArray_DATA(j))[i];
+  }
+  Py_DECREF(o);
+  Py_DECREF(a);
+  Py_DECREF(j);
+  Py_RETURN_NONE;
 fail:
-  Py_XDECREF(P);
-  Py_XDECREF(F);
-  Py_XDECREF(T);
+  Py_XDECREF(o);
+  Py_XDECREF(a);
+  Py_XDECREF(j);
   return NULL;
+}
+
+PyDoc_STRVAR(compute_rigid_doc,
+             "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states) -> None\n\n"
+             "compute()'s soil forces for a rigid chassis (set_rigid first), with the wheel\n"
+             "states from the base's pose and velocity (getBasePositionAndOrientation and\n"
+             "getBaseVelocity: the centre of mass, world frame) and the wheel joints' speeds\n"
+             "(getJointStates, the list drive() takes): each centre is base_pos + R offset,\n"
+             "moving at base_lin + base_ang x (R offset), spinning at base_ang + qdot R axle.\n"
+             "The same states as getLinkStates' (to round-off), without its forward kinematics.");
+
+static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  const int n = self->n;
+  double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n;
+  double bp[3], bq[4], bl[3], ba[3];
+  PyObject* f;
+  int i;
+  if (nargs != 5) {
+    PyErr_SetString(PyExc_TypeError,
+                    "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states)");
+    return NULL;
+  }
+  if (!self->rigid) {
+    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
+    return NULL;
+  }
+  if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 ||
+      read_vec(args[2], bl, 3) < 0 || read_vec(args[3], ba, 3) < 0)
+    return NULL;
+  f = PySequence_Fast(args[4], "joint_states must be a sequence");
+  if (!f) return NULL;
+  if (PySequence_Fast_GET_SIZE(f) != n) {
+    PyErr_Format(PyExc_ValueError, "joint_states has %zd entries; this rover has %d wheels",
+                 PySequence_Fast_GET_SIZE(f), n);
+    Py_DECREF(f);
+    return NULL;
+  }
+  for (i = 0; i < n; i++) {
+    PyObject* js = PySequence_Fast_GET_ITEM(f, self->rigid_joint[i]);
+    double r[3], qd;
+    int k;
+    if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
+      Py_DECREF(f);
+      PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
+      return NULL;
+    }
+    qd = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
+    if (qd == -1.0 && PyErr_Occurred()) {
+      Py_DECREF(f);
+      return NULL;
+    }
+    quat_rotate(bq, self->rigid + 6 * i, r);
+    quat_rotate(bq, self->rigid + 6 * i + 3, axle + 3 * i);
+    for (k = 0; k < 3; k++) pos[3 * i + k] = bp[k] + r[k];
+    v[3 * i] = bl[0] + ba[1] * r[2] - ba[2] * r[1];
+    v[3 * i + 1] = bl[1] + ba[2] * r[0] - ba[0] * r[2];
+    v[3 * i + 2] = bl[2] + ba[0] * r[1] - ba[1] * r[0];
+    for (k = 0; k < 3; k++) w[3 * i + k] = ba[k] + qd * axle[3 * i + k];
+  }
+  Py_DECREF(f);
+  if (compute_core(self) < 0) return NULL;
+  Py_RETURN_NONE;
 }
 
 PyDoc_STRVAR(set_damping_doc,
@@ -1013,6 +1156,8 @@ static void mobility_free(Coupler* self) {
   PyMem_Free(self->mob_pre);
   PyMem_Free(self->mob_hist);
   PyMem_Free(self->mob_work);
+  PyMem_Free(self->rigid);
+  PyMem_Free(self->rigid_joint);
   self->mob = self->mob_pre = self->mob_hist = self->mob_work = NULL;
   self->mob_have_hist = 0;
 }
@@ -1702,6 +1847,9 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
 static PyMethodDef coupler_methods[] = {
     {"compute", (PyCFunction)(void (*)(void))coupler_compute, METH_FASTCALL, compute_doc},
+    {"set_rigid", (PyCFunction)coupler_set_rigid, METH_VARARGS, set_rigid_doc},
+    {"compute_rigid", (PyCFunction)(void (*)(void))coupler_compute_rigid, METH_FASTCALL,
+     compute_rigid_doc},
     {"deform", (PyCFunction)coupler_deform, METH_O, deform_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
     {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
