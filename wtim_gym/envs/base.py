@@ -352,7 +352,7 @@ class RoverEnv(gym.Env):
             obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
                                 math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
         self._extra_observation(obs)
-        if not np.isfinite(obs).all():
+        if not math.isfinite(obs.sum()):  # (nan_to_num changes nothing in a finite vector)
             obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
         return obs
 

@@ -178,7 +178,6 @@ class Simulation:
             self._setup_rigid()
         self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
         self._lumped_step = self._make_lumped_step()
-        self._readout = np.zeros((len(self._wheel_links), 16))
         # memoized Bullet reads inside a cached_readout() block (None outside: fresh reads)
         self._readout_cache: dict[str, Any] | None = None
         self._heightfield_dirty = False
@@ -443,11 +442,10 @@ class Simulation:
         """Last physics step's motor quantities per driven wheel: torque [N m], current [A],
         voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
         def read() -> dict[str, np.ndarray]:
-            ms = self._motor_state
+            ms = np.empty_like(self._motor_state)  # fresh: the entries are views of it
             self._coupler.motor_state(ms)
-            return {"torque": ms[:, 1].copy(), "current": ms[:, 2].copy(),
-                    "voltage": ms[:, 3].copy(), "power": ms[:, 4].copy(),
-                    "omega_motor": ms[:, 5].copy(), "saturated": ms[:, 6] != 0.0}
+            return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
+                    "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
 
         # inside cached_readout() every caller gets the same arrays (fresh each step)
         return dict(self._cached("motor", read))
@@ -484,7 +482,7 @@ class Simulation:
                 raise SimulationError(f"soil model rejected the wheel state ({exc}); the "
                                       "physics has diverged, reset the simulation") from None
             if self.belly_enabled and belly_near(base_pos, base_orn):
-                belly(base_pos, base_orn, lin, ang)  # summed into drive()'s base force
+                belly(base_pos, base_orn, lin, ang, False)  # summed into drive()'s base force
             try:
                 tau, force, torque = drive(joints, cmd, mode, dt, base_pos)
             except ValueError as exc:
@@ -605,17 +603,25 @@ class Simulation:
             self.rover.body, physicsClientId=self.cid))
         return np.array(lin), np.array(ang)
 
+    def _rotation(self) -> np.ndarray:
+        return self._cached("R", lambda: np.array(self._cached(
+            "m", lambda: self.p.getMatrixFromQuaternion(self._pose()[1]))).reshape(3, 3))
+
     def base_rotation(self) -> np.ndarray:
         """3x3 rotation matrix body -> world."""
-        R = self._cached("R", lambda: np.array(
-            self.p.getMatrixFromQuaternion(self._pose()[1])).reshape(3, 3))
-        return R.copy()
+        return self._rotation().copy()
 
     def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Base linear and angular velocity in the body frame."""
-        R = self.base_rotation()
-        lin, ang = self.base_velocity()
-        return R.T @ lin, R.T @ ang
+        (lx, ly, lz), (ax, ay, az) = self._cached("vel", lambda: self.p.getBaseVelocity(
+            self.rover.body, physicsClientId=self.cid))
+        m = self._cached("m", lambda: self.p.getMatrixFromQuaternion(self._pose()[1]))
+        # R^T v with R row-major in m, in scalars: a 3x3 numpy product would go through BLAS
+        # (whose idle threads then spin on the other cores)
+        return (np.array((m[0] * lx + m[3] * ly + m[6] * lz, m[1] * lx + m[4] * ly + m[7] * lz,
+                          m[2] * lx + m[5] * ly + m[8] * lz)),
+                np.array((m[0] * ax + m[3] * ay + m[6] * az, m[1] * ax + m[4] * ay + m[7] * az,
+                          m[2] * ax + m[5] * ay + m[8] * az)))
 
     def roll_pitch_yaw(self) -> np.ndarray:
         """(roll, pitch, yaw) of the base [rad] (Bullet's x-y-z Euler angles)."""
@@ -632,14 +638,13 @@ class Simulation:
     def wheels_readout(self) -> WheelReadout:
         """Soil quantities per wheel from the last physics step."""
         def read() -> WheelReadout:
-            r = self._readout
+            r = np.empty((len(self._wheel_links), 16))  # fresh: the fields are views of it
             self._coupler.results(r)
             flags = r[:, 12].astype(np.int64)
-            return WheelReadout(force=r[:, 0:3].copy(), torque=r[:, 3:6].copy(),
-                                slip=r[:, 6].copy(), slip_angle=r[:, 7].copy(),
-                                sinkage=r[:, 11].copy(), theta_f=r[:, 8].copy(),
+            return WheelReadout(force=r[:, 0:3], torque=r[:, 3:6], slip=r[:, 6],
+                                slip_angle=r[:, 7], sinkage=r[:, 11], theta_f=r[:, 8],
                                 contact=(flags & 1) != 0, soil_index=r[:, 13].astype(np.int64),
-                                clearance=r[:, 15].copy())
+                                clearance=r[:, 15])
 
         return self._cached("wheels", read)  # one readout per step inside cached_readout()
 

@@ -36,6 +36,8 @@ typedef struct {
   wtimResult* res;
   double* damping;                    /* (n,) normal damping coefficient [N s/m]   */
   wtimState* planar;                  /* (n,) planar Sigma2 state of each wheel (drive's Ds)  */
+  wtimState* state;                   /* (n,) Sigma2 state of each wheel (last compute)       */
+  double* r02;                        /* (n, 9) Sigma2 -> world rotation, row-major            */
   int* planar_ok;                     /* (n,) 1 where planar[i] is valid (in contact)         */
   double* x2w;                        /* (n, 4) x2 axis in the world, soil force along it [N] */
   double* nrm;                        /* (n, 3) ground normal under each wheel (last compute) */
@@ -90,6 +92,8 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->res);
   PyMem_Free(self->damping);
   PyMem_Free(self->planar);
+  PyMem_Free(self->state);
+  PyMem_Free(self->r02);
   PyMem_Free(self->planar_ok);
   PyMem_Free(self->x2w);
   PyMem_Free(self->nrm);
@@ -237,6 +241,8 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   self->res = PyMem_Calloc((size_t)self->n, sizeof(wtimResult));
   self->damping = PyMem_Calloc((size_t)self->n, sizeof(double));
   self->planar = PyMem_Calloc((size_t)self->n, sizeof(wtimState));
+  self->state = PyMem_Calloc((size_t)self->n, sizeof(wtimState));
+  self->r02 = PyMem_Calloc((size_t)self->n * 9, sizeof(double));
   self->planar_ok = PyMem_Calloc((size_t)self->n, sizeof(int));
   self->x2w = PyMem_Calloc((size_t)self->n * 4, sizeof(double));
   self->nrm = PyMem_Calloc((size_t)self->n * 3, sizeof(double));
@@ -249,7 +255,8 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   self->idx_sub = PyMem_Calloc((size_t)self->n, sizeof(int));
   self->damp_ref = PyMem_Calloc((size_t)self->n, sizeof(double));
   if (!self->buf || !self->soil_idx || !self->res || !self->damping || !self->damp_ref ||
-      !self->planar || !self->planar_ok || !self->x2w || !self->nrm || !self->tr ||
+      !self->planar || !self->state || !self->r02 || !self->planar_ok || !self->x2w ||
+      !self->nrm || !self->tr ||
       !self->corr || !self->trn ||
       !self->anchor || !self->scratch || !self->res_sub || !self->idx_sub) {
     PyErr_NoMemory();
@@ -391,38 +398,52 @@ static int compute_core(Coupler* self) {
   const int n = self->n;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n,
          *force = w + 3 * n, *torque = force + 3 * n;
-  int i, bad;
+  int i, bad = -1;
   wtimError err;
-  wtimStatus st;
+  wtimStatus status = WTIM_OK;
   for (i = 0; i < n; i++) self->soil_idx[i] = soil_at(self, pos[3 * i], pos[3 * i + 1]);
   self->grid.h = (const double*)PyArray_DATA(self->heights);
   self->belly_fresh = 0;
-  st = wtim_forces_world(n, &self->grid, self->soils, self->soil_idx, self->wheels, NULL,
-                         &self->opt, pos, axle, v, w, force, torque, self->res, &bad, &err);
-  if (st != WTIM_OK) {
+  /* wtim_forces_world's steps, keeping each wheel's state, normal and frame for what follows:
+   * one grid query and frame per wheel, one batch evaluation (its checks once) */
+  for (i = 0; i < n && status == WTIM_OK; i++) {
+    double hz;
+    double* Nn = self->nrm + 3 * i;
+    wtim_grid_query(&self->grid, pos[3 * i], pos[3 * i + 1], &hz, Nn);
+    status = wtim_state_from_axle(axle + 3 * i, Nn, v + 3 * i, w + 3 * i,
+                                  (pos[3 * i + 2] - hz) * Nn[2], self->wheels[i].r,
+                                  self->state + i, self->r02 + 9 * i, &err);
+    bad = i;
+  }
+  if (status == WTIM_OK)
+    status = wtim_forces_batch(n, self->soils, self->soil_idx, self->wheels, NULL, &self->opt,
+                               self->state, self->res, &bad, &err);
+  if (status != WTIM_OK) {
     self->have_state = 0;
     PyErr_Format(PyExc_ValueError, "wheel %d: %s", bad, err.msg);
     return -1;
   }
-  self->have_state = 1;
-  /* per wheel in contact, from one grid query: the ground normal (damping below), the x2 axis
-   * (drive()'s coupled step) and the planar state (no lateral or yaw/roll motion, no side
-   * slope) for drive()'s estimate of the soil's slopes */
   for (i = 0; i < n; i++) {
-    double hz, R02[9];
-    double* Nn = self->nrm + 3 * i;
+    const double* R = self->r02 + 9 * i;
+    const double *f2 = self->res[i].force, *m2 = self->res[i].torque;
+    int k;
+    for (k = 0; k < 3; k++) {
+      force[3 * i + k] = R[3 * k] * f2[0] + R[3 * k + 1] * f2[1] + R[3 * k + 2] * f2[2];
+      torque[3 * i + k] = R[3 * k] * m2[0] + R[3 * k + 1] * m2[1] + R[3 * k + 2] * m2[2];
+    }
+  }
+  self->have_state = 1;
+  /* per wheel in contact: the x2 axis (drive()'s coupled step) and the planar state (no lateral
+   * or yaw/roll motion, no side slope) for drive()'s estimate of the soil's slopes */
+  for (i = 0; i < n; i++) {
+    const double* R02 = self->r02 + 9 * i;
     double* X = self->x2w + 4 * i;
     wtimState* st = self->planar + i;
     self->planar_ok[i] = 0;
     X[0] = X[1] = X[2] = X[3] = 0.0;
     if (!(self->res[i].flags & WTIM_FLAG_CONTACT)) continue;
-    wtim_grid_query(&self->grid, pos[3 * i], pos[3 * i + 1], &hz, Nn);
-    if (!self->mp ||
-        wtim_state_from_axle(axle + 3 * i, Nn, v + 3 * i, w + 3 * i,
-                             (pos[3 * i + 2] - hz) * Nn[2], self->wheels[i].r, st, R02,
-                             NULL) != WTIM_OK ||
-        st->sinkage <= -1e3) /* axle along the normal */
-      continue;
+    if (!self->mp || self->state[i].sinkage <= -1e3) continue; /* axle along the normal */
+    *st = self->state[i];
     X[0] = R02[0]; /* x2 = normalise(axle x N), R02's first column */
     X[1] = R02[3];
     X[2] = R02[6];
@@ -815,24 +836,31 @@ static PyObject* coupler_set_belly(Coupler* self, PyObject* args) {
 }
 
 PyDoc_STRVAR(belly_doc,
-             "belly(base_pos, base_quat, lin_vel, ang_vel) -> (points, forces)\n\n"
+             "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples]) -> (points, forces)\n\n"
              "Soil pressure on the belly sample points for the base's inertial-frame pose and\n"
              "velocity (world frame).  Returns tuples of world points and forces [N] for the\n"
-             "points in contact only (empty when the belly is clear of the soil).");
+             "points in contact only (empty when the belly is clear of the soil); with\n"
+             "want_tuples false returns None (drive()'s lumped mode sums the stored forces).");
 
 static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
   double bp[3], bq[4], bv[3], bw[3];
-  int k = self->nb, i, m = 0, contact;
+  int k = self->nb, i, m = 0, contact, want = 1;
   double *pos, *vel, *frc;
   PyObject *P, *F;
-  if (nargs != 4) {
-    PyErr_SetString(PyExc_TypeError, "belly(base_pos, base_quat, lin_vel, ang_vel)");
+  if (nargs != 4 && nargs != 5) {
+    PyErr_SetString(PyExc_TypeError,
+                    "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples])");
     return NULL;
   }
+  if (nargs == 5 && (want = PyObject_IsTrue(args[4])) < 0) return NULL;
   if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 || read_vec(args[2], bv, 3) < 0 ||
       read_vec(args[3], bw, 3) < 0)
     return NULL;
-  if (k == 0) return Py_BuildValue("(()())");
+  if (k == 0) {
+    self->belly_fresh = 0;
+    if (!want) Py_RETURN_NONE;
+    return Py_BuildValue("(()())");
+  }
   pos = self->belly_buf;
   vel = pos + 3 * k;
   frc = vel + 3 * k;
@@ -859,6 +887,7 @@ static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t 
       return NULL;
     }
   }
+  if (!want) Py_RETURN_NONE; /* drive()'s lumped mode takes the forces from belly_buf */
   P = PyTuple_New(contact);
   F = PyTuple_New(contact);
   if (!P || !F) {
