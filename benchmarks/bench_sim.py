@@ -138,14 +138,14 @@ def bench_wtim(rover: str, dt: float, steps: int, repeats: int, overhead: float)
             # the same drive with the soil model timed
             timed = _TimedCoupler(sim._coupler)
             sim._coupler = timed
-            sim._lumped_step = sim._make_lumped_step()  # the step closure binds the coupler
+            sim._lumped_run = sim._make_lumped_run()  # the step closure binds the coupler
             try:
                 t0 = time.perf_counter()
                 sim.step(steps)
                 total = time.perf_counter() - t0
             finally:
                 sim._coupler = timed._inner
-                sim._lumped_step = sim._make_lumped_step()
+                sim._lumped_run = sim._make_lumped_run()
             n = timed.calls
             soil = max(timed.t_compute + timed.t_deform - 2 * n * overhead, 0.0)
             drive = max(timed.t_drive - n * overhead, 0.0)

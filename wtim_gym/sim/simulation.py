@@ -177,7 +177,7 @@ class Simulation:
         if self._lumped:
             self._setup_rigid()
         self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
-        self._lumped_step = self._make_lumped_step()
+        self._lumped_run = self._make_lumped_run()
         # memoized Bullet reads inside a cached_readout() block (None outside: fresh reads)
         self._readout_cache: dict[str, Any] | None = None
         self._heightfield_dirty = False
@@ -389,9 +389,11 @@ class Simulation:
             self._path_z0 = self._last_base[2]
         if self._readout_cache is not None:
             self._readout_cache.clear()
-        step = self._lumped_step if self._lumped else self._physics_step
-        for _ in range(int(n)):
-            step()
+        if self._lumped:
+            self._lumped_run(int(n))
+        else:
+            for _ in range(int(n)):
+                self._physics_step()
         self._sync_power()
 
     def reset_meters(self) -> None:
@@ -454,47 +456,66 @@ class Simulation:
         """:meth:`_physics_step` for a rigid chassis: the wheels' soil forces go on the base as
         one force and torque, their axle torques into the joint torques (``Coupler.drive``'s
         lumped mode; the same motion with 3 Bullet calls instead of 2n + 1)."""
-        self._lumped_step()
+        self._lumped_run(1)
 
-    def _make_lumped_step(self) -> Callable[[], None]:
-        """The lumped physics step as a closure over the bound Bullet and coupler calls (the
-        attribute lookups and keyword parsing of a method cost ~10 % of a Husky step). The
-        wheels' states come from the base's pose and velocity and the joint speeds
-        (``Coupler.compute_rigid``), not from ``getLinkStates``' forward kinematics: 4 Bullet
-        reads instead of 4 + n link states, the same states to round-off."""
+    def _make_lumped_run(self) -> Callable[[int], None]:
+        """``run(n)``: n lumped physics steps, as a closure over the bound Bullet and coupler
+        calls with the bookkeeping of :meth:`_after_step` in locals, stored once at the end
+        (the attribute lookups and keyword parsing of a method cost ~10 % of a Husky step,
+        the bookkeeping's attributes another ~6 %; the sums run in the same order, so the
+        results are those of stepping one by one). The wheels' states come from the base's
+        pose and velocity and the joint speeds (``Coupler.compute_rigid``), not from
+        ``getLinkStates``' forward kinematics: 4 Bullet reads instead of 4 + n link states,
+        the same states to round-off."""
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
         get_base, get_vel, get_joints = (p.getBasePositionAndOrientation, p.getBaseVelocity,
                                          p.getJointStates)
         apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
         set_joints, step_sim = p.setJointMotorControlArray, p.stepSimulation
         compute, drive = coupler.compute_rigid, coupler.drive
-        belly_near, belly, advance = coupler.belly_near, coupler.belly, self._after_step
+        belly_near, belly, deform = coupler.belly_near, coupler.belly, coupler.deform
         driven, cmd, mode, dt = self._driven, self._cmd, self._mode, self.dt
-        wf, torque_control = p.WORLD_FRAME, p.TORQUE_CONTROL
+        wf, torque_control, hypot = p.WORLD_FRAME, p.TORQUE_CONTROL, math.hypot
 
-        def step() -> None:
-            base_pos, base_orn = get_base(body, cid)
-            lin, ang = get_vel(body, cid)
-            joints = get_joints(body, driven, cid)
+        def run(n: int) -> None:
+            # _after_step's sums, in the same order, in locals
+            dug, path, path_t, t, last = (self.dug_volume, self._path, self._path_t, self.time,
+                                          self._last_base)
+            belly_on = self.belly_enabled
             try:
-                compute(base_pos, base_orn, lin, ang, joints)
-            except ValueError as exc:
-                raise SimulationError(f"soil model rejected the wheel state ({exc}); the "
-                                      "physics has diverged, reset the simulation") from None
-            if self.belly_enabled and belly_near(base_pos, base_orn):
-                belly(base_pos, base_orn, lin, ang, False)  # summed into drive()'s base force
-            try:
-                tau, force, torque = drive(joints, cmd, mode, dt, base_pos)
-            except ValueError as exc:
-                raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the "
-                                      "physics has diverged, reset the simulation") from None
-            apply_f(body, -1, force, base_pos, wf, cid)
-            apply_t(body, -1, torque, wf, cid)
-            set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)
-            step_sim(cid)
-            advance(base_pos)
+                for _ in range(n):
+                    base_pos, base_orn = get_base(body, cid)
+                    lin, ang = get_vel(body, cid)
+                    joints = get_joints(body, driven, cid)
+                    try:
+                        compute(base_pos, base_orn, lin, ang, joints)
+                    except ValueError as exc:
+                        raise SimulationError(
+                            f"soil model rejected the wheel state ({exc}); the physics has "
+                            "diverged, reset the simulation") from None
+                    if belly_on and belly_near(base_pos, base_orn):
+                        belly(base_pos, base_orn, lin, ang, False)  # into drive()'s base force
+                    try:
+                        tau, force, torque = drive(joints, cmd, mode, dt, base_pos)
+                    except ValueError as exc:
+                        raise SimulationError(
+                            f"motor model rejected the wheel speeds ({exc}); the physics has "
+                            "diverged, reset the simulation") from None
+                    apply_f(body, -1, force, base_pos, wf, cid)
+                    apply_t(body, -1, torque, wf, cid)
+                    set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)
+                    step_sim(cid)
+                    dug += deform(dt)
+                    self._heightfield_dirty = True
+                    path += hypot(base_pos[0] - last[0], base_pos[1] - last[1])
+                    path_t += dt
+                    last = base_pos
+                    t += dt
+            finally:  # the steps done count, also when one failed
+                self.dug_volume, self._path, self._path_t, self.time, self._last_base = (
+                    dug, path, path_t, t, last)
 
-        return step
+        return run
 
     def wheel_mobility(self) -> np.ndarray:
         """Mobility W = G M^-1 G^T (5n, 5n) of the wheels' rates at the present configuration,
