@@ -70,6 +70,13 @@ class _TimedCoupler:
         self.calls += 1
         return out
 
+    def rigid_step(self, pos, orn, lin, ang, joints, cmd, mode, dt, belly_on):
+        """The rigid chassis' one-call step, as its parts (to time them apart)."""
+        self.compute_rigid(pos, orn, lin, ang, joints)
+        if belly_on and self._inner.belly_near(pos, orn):
+            self._inner.belly(pos, orn, lin, ang, False)
+        return self.drive(joints, cmd, mode, dt, pos)
+
     def deform(self, dt):
         t0 = time.perf_counter()
         out = self._inner.deform(dt)

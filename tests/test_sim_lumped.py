@@ -127,3 +127,27 @@ def test_rigid_setup_is_validated():
     np.testing.assert_array_equal(_state(sim), _state(fresh))
     sim.close()
     fresh.close()
+
+
+def test_rigid_step_names_the_model_that_failed():
+    """Coupler.rigid_step (the lumped step's one C call) prefixes its errors 'soil: ' or
+    'motor: ', and Simulation turns them into the matching SimulationError."""
+    from wtim_gym.sim.simulation import SimulationError, _diverged
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = Simulation("husky")
+    p, cid, body, c = sim.p, sim.cid, sim.rover.body, sim._coupler
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
+    lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
+    js = p.getJointStates(body, sim._driven, physicsClientId=cid)
+    with pytest.raises(ValueError, match="^soil: joint_states has 3 entries") as e:
+        c.rigid_step(pos, orn, lin, ang, js[:3], sim._cmd, 0, sim.dt, True)
+    assert "soil model" in str(_diverged(e.value))
+    with pytest.raises(ValueError, match="^motor: commands must be a float64 array") as e:
+        c.rigid_step(pos, orn, lin, ang, js, np.zeros(3), 0, sim.dt, True)
+    assert "motor model" in str(_diverged(e.value))
+    p.resetBaseVelocity(body, [float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=cid)
+    with pytest.raises(SimulationError, match="soil model rejected"):
+        sim.step(1)
+    sim.close()

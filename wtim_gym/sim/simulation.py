@@ -75,6 +75,16 @@ class SimulationError(RuntimeError):
     """The physics diverged (non-finite state); the simulation must be reset."""
 
 
+def _diverged(exc: ValueError) -> SimulationError:
+    """The SimulationError for a ValueError of ``Coupler.rigid_step`` ("soil: ..." or
+    "motor: ...")."""
+    kind, _, msg = str(exc).partition(": ")
+    what = ("motor model rejected the wheel speeds" if kind == "motor"
+            else "soil model rejected the wheel state")
+    return SimulationError(f"{what} ({msg or exc}); the physics has diverged, reset the "
+                           "simulation")
+
+
 @dataclass
 class WheelReadout:
     """Per-wheel soil quantities of the last physics step, arrays of shape (n_wheels,).
@@ -460,20 +470,19 @@ class Simulation:
 
     def _make_lumped_run(self) -> Callable[[int], None]:
         """``run(n)``: n lumped physics steps, as a closure over the bound Bullet and coupler
-        calls with the bookkeeping of :meth:`_after_step` in locals, stored once at the end
-        (the attribute lookups and keyword parsing of a method cost ~10 % of a Husky step,
-        the bookkeeping's attributes another ~6 %; the sums run in the same order, so the
-        results are those of stepping one by one). The wheels' states come from the base's
-        pose and velocity and the joint speeds (``Coupler.compute_rigid``), not from
-        ``getLinkStates``' forward kinematics: 4 Bullet reads instead of 4 + n link states,
-        the same states to round-off."""
+        calls, the soil and motor models in one (``Coupler.rigid_step``), the bookkeeping of
+        :meth:`_after_step` in locals stored once at the end (attribute lookups, keyword
+        parsing and calls cost ~20 % of a Husky step as methods; the sums run in the same
+        order, so the results are those of stepping one by one). The wheels' states come from
+        the base's pose and velocity and the joint speeds (``Coupler.compute_rigid``), not
+        from ``getLinkStates``' forward kinematics: 4 Bullet reads instead of 4 + n link
+        states, the same states to round-off."""
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
         get_base, get_vel, get_joints = (p.getBasePositionAndOrientation, p.getBaseVelocity,
                                          p.getJointStates)
         apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
         set_joints, step_sim = p.setJointMotorControlArray, p.stepSimulation
-        compute, drive = coupler.compute_rigid, coupler.drive
-        belly_near, belly, deform = coupler.belly_near, coupler.belly, coupler.deform
+        soil_and_motors, deform = coupler.rigid_step, coupler.deform
         driven, cmd, mode, dt = self._driven, self._cmd, self._mode, self.dt
         wf, torque_control, hypot = p.WORLD_FRAME, p.TORQUE_CONTROL, math.hypot
 
@@ -487,20 +496,11 @@ class Simulation:
                     base_pos, base_orn = get_base(body, cid)
                     lin, ang = get_vel(body, cid)
                     joints = get_joints(body, driven, cid)
-                    try:
-                        compute(base_pos, base_orn, lin, ang, joints)
+                    try:  # compute_rigid, the belly if near, drive's lumped mode: one C call
+                        tau, force, torque = soil_and_motors(base_pos, base_orn, lin, ang, joints,
+                                                             cmd, mode, dt, belly_on)
                     except ValueError as exc:
-                        raise SimulationError(
-                            f"soil model rejected the wheel state ({exc}); the physics has "
-                            "diverged, reset the simulation") from None
-                    if belly_on and belly_near(base_pos, base_orn):
-                        belly(base_pos, base_orn, lin, ang, False)  # into drive()'s base force
-                    try:
-                        tau, force, torque = drive(joints, cmd, mode, dt, base_pos)
-                    except ValueError as exc:
-                        raise SimulationError(
-                            f"motor model rejected the wheel speeds ({exc}); the physics has "
-                            "diverged, reset the simulation") from None
+                        raise _diverged(exc) from None
                     apply_f(body, -1, force, base_pos, wf, cid)
                     apply_t(body, -1, torque, wf, cid)
                     set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)

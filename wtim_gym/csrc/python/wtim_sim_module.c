@@ -1873,12 +1873,74 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
   Py_RETURN_FALSE;
 }
 
+PyDoc_STRVAR(rigid_step_doc,
+             "rigid_step(base_pos, base_quat, base_lin, base_ang, joint_states, commands, mode,\n"
+             "           dt, belly) -> (joint torques, base force, base torque)\n\n"
+             "One physics step's soil and motor model of a rigid chassis in one call:\n"
+             "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states); if belly is\n"
+             "true and belly_near(base_pos, base_quat), belly(..., False); then drive(joint_states,\n"
+             "commands, mode, dt, base_pos) in its lumped mode, whose result it returns.  A\n"
+             "ValueError of the soil model starts 'soil: ', one of the motor model 'motor: '.");
+
+static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  PyObject *r, *ex_type, *ex_value, *ex_tb;
+  if (nargs != 9) {
+    PyErr_SetString(PyExc_TypeError,
+                    "rigid_step(base_pos, base_quat, base_lin, base_ang, joint_states, commands, "
+                    "mode, dt, belly)");
+    return NULL;
+  }
+  r = coupler_compute_rigid(self, args, 5);
+  if (!r) goto soil_error;
+  Py_DECREF(r);
+  {
+    const int want_belly = PyObject_IsTrue(args[8]);
+    if (want_belly < 0) return NULL;
+    if (want_belly) {
+      PyObject* near = coupler_belly_near(self, args, 2);
+      if (!near) goto soil_error;
+      if (near == Py_True) {
+        PyObject* bargs[5] = {args[0], args[1], args[2], args[3], Py_False};
+        Py_DECREF(near);
+        r = coupler_belly(self, bargs, 5);
+        if (!r) goto soil_error;
+        Py_DECREF(r);
+      } else {
+        Py_DECREF(near);
+      }
+    }
+  }
+  {
+    PyObject* dargs[5] = {args[4], args[5], args[6], args[7], args[0]};
+    r = coupler_drive(self, dargs, 5);
+  }
+  if (!r && PyErr_ExceptionMatches(PyExc_ValueError)) {
+    PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
+    PyErr_Format(PyExc_ValueError, "motor: %S", ex_value ? ex_value : Py_None);
+    Py_XDECREF(ex_type);
+    Py_XDECREF(ex_value);
+    Py_XDECREF(ex_tb);
+  }
+  return r;
+soil_error:
+  if (PyErr_ExceptionMatches(PyExc_ValueError)) {
+    PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
+    PyErr_Format(PyExc_ValueError, "soil: %S", ex_value ? ex_value : Py_None);
+    Py_XDECREF(ex_type);
+    Py_XDECREF(ex_value);
+    Py_XDECREF(ex_tb);
+  }
+  return NULL;
+}
+
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
 static PyMethodDef coupler_methods[] = {
     {"compute", (PyCFunction)(void (*)(void))coupler_compute, METH_FASTCALL, compute_doc},
     {"set_rigid", (PyCFunction)coupler_set_rigid, METH_VARARGS, set_rigid_doc},
     {"compute_rigid", (PyCFunction)(void (*)(void))coupler_compute_rigid, METH_FASTCALL,
      compute_rigid_doc},
+    {"rigid_step", (PyCFunction)(void (*)(void))coupler_rigid_step, METH_FASTCALL,
+     rigid_step_doc},
     {"deform", (PyCFunction)coupler_deform, METH_O, deform_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
     {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
