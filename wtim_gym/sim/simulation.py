@@ -354,8 +354,8 @@ class Simulation:
         self.soil_damping = coef
 
     def _check_stability(self) -> None:
-        """Warn about a step beyond what the coupling resolves: above ``SOIL_DT_LIMIT`` (the
-        soil's lateral coupling), or far beyond the motor loop's explicit limit (the motor
+        """Warn about a step beyond what the coupling resolves: above ``SOIL_DT_LIMIT`` (where
+        the soil coupling rings), or far beyond the motor loop's explicit limit (the motor
         coupling is semi-implicit, so ``MotorBank.max_stable_dt`` no longer bounds dt, but
         there the linearisation of one step is poor)."""
         if self.dt > SOIL_DT_LIMIT * (1.0 + 1e-9):
