@@ -151,3 +151,24 @@ def test_rigid_step_names_the_model_that_failed():
     with pytest.raises(SimulationError, match="soil model rejected"):
         sim.step(1)
     sim.close()
+
+
+def test_switching_a_mobility_on_and_off_keeps_the_rigid_setup():
+    """set_mobility(W) then set_mobility(None) on a rigid chassis frees only the mobility's
+    buffers: the rover then steps exactly as a fresh one (a shared free once left
+    compute_rigid reading released memory)."""
+    sims = []
+    for toggle in (True, False):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sim = Simulation("husky")
+        if toggle:
+            sim._coupler.set_mobility(sim.wheel_mobility())
+            sim._coupler.set_mobility(None)
+            _ = [np.zeros(64) for _ in range(50)]  # reuse freed small blocks, as a run would
+        sim.set_wheel_commands(np.full(4, 2.0))
+        sim.step(60)
+        sims.append(sim)
+    np.testing.assert_array_equal(_state(sims[0]), _state(sims[1]))
+    for s in sims:
+        s.close()

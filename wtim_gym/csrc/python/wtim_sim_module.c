@@ -1185,8 +1185,6 @@ static void mobility_free(Coupler* self) {
   PyMem_Free(self->mob_pre);
   PyMem_Free(self->mob_hist);
   PyMem_Free(self->mob_work);
-  PyMem_Free(self->rigid);
-  PyMem_Free(self->rigid_joint);
   self->mob = self->mob_pre = self->mob_hist = self->mob_work = NULL;
   self->mob_have_hist = 0;
 }
