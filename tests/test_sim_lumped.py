@@ -77,7 +77,7 @@ def test_lumped_step_equals_per_wheel_step(rover, drop, steps):
         b._physics_step_lumped()
     sa, sb = _state(a), _state(b)
     assert np.abs(sa[7:]).max() > 0.1  # the rover is moving
-    np.testing.assert_allclose(sa, sb, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sa, sb, rtol=0, atol=1e-12)  # measured: 4e-16 husky, 1e-14 ugv8
     a.close()
     b.close()
 
