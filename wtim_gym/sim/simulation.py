@@ -506,12 +506,13 @@ class Simulation:
                     set_joints(body, driven, torque_control, forces=tau, physicsClientId=cid)
                     step_sim(cid)
                     dug += deform(dt)
-                    self._heightfield_dirty = True
                     path += hypot(base_pos[0] - last[0], base_pos[1] - last[1])
                     path_t += dt
                     last = base_pos
                     t += dt
             finally:  # the steps done count, also when one failed
+                if t != self.time:  # a step ran (stepped the ruts)
+                    self._heightfield_dirty = True
                 self.dug_volume, self._path, self._path_t, self.time, self._last_base = (
                     dug, path, path_t, t, last)
 

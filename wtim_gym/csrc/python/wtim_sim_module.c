@@ -286,6 +286,16 @@ static int read_vec(PyObject* o, double* out, int n) {
   return 0;
 }
 
+/* The joint speed (entry 1) of a getJointState tuple: 0, or -1 with an exception set. */
+static int joint_speed(PyObject* js, double* w) {
+  if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
+    PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
+    return -1;
+  }
+  *w = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
+  return *w == -1.0 && PyErr_Occurred() ? -1 : 0;
+}
+
 static void quat_rotate(const double q[4], const double v[3], double out[3]) {
   /* q = (x, y, z, w), PyBullet order */
   const double x = q[0], y = q[1], z = q[2], w = q[3];
@@ -577,16 +587,9 @@ static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_
     return NULL;
   }
   for (i = 0; i < n; i++) {
-    PyObject* js = PySequence_Fast_GET_ITEM(f, self->rigid_joint[i]);
     double r[3], qd;
     int k;
-    if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
-      Py_DECREF(f);
-      PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
-      return NULL;
-    }
-    qd = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
-    if (qd == -1.0 && PyErr_Occurred()) {
+    if (joint_speed(PySequence_Fast_GET_ITEM(f, self->rigid_joint[i]), &qd) < 0) {
       Py_DECREF(f);
       return NULL;
     }
@@ -1689,14 +1692,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
       return NULL;
     }
     for (k = 0; k < self->nm; k++) {
-      PyObject* js = PySequence_Fast_GET_ITEM(f, k);
-      if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
-        Py_DECREF(f);
-        PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
-        return NULL;
-      }
-      ws[k] = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
-      if (ws[k] == -1.0 && PyErr_Occurred()) {
+      if (joint_speed(PySequence_Fast_GET_ITEM(f, k), ws + k) < 0) {
         Py_DECREF(f);
         return NULL;
       }
@@ -1710,15 +1706,9 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     return NULL;
   }
   for (k = 0; k < self->nm; k++) {
-    PyObject* js = PySequence_Fast_GET_ITEM(f, k);
     double w, tau, *S = self->ms + MS_COUNT * k;
     const double c = ((const double*)PyArray_DATA(cmd))[k];
-    if (!PyTuple_Check(js) || PyTuple_GET_SIZE(js) < 2) {
-      PyErr_SetString(PyExc_ValueError, "each joint state must be a getJointState tuple");
-      goto fail;
-    }
-    w = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
-    if (w == -1.0 && PyErr_Occurred()) goto fail;
+    if (joint_speed(PySequence_Fast_GET_ITEM(f, k), &w) < 0) goto fail;
     if (!isfinite(w) || !isfinite(c)) {
       PyErr_Format(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
                    w, c);
@@ -1880,8 +1870,19 @@ PyDoc_STRVAR(rigid_step_doc,
              "commands, mode, dt, base_pos) in its lumped mode, whose result it returns.  A\n"
              "ValueError of the soil model starts 'soil: ', one of the motor model 'motor: '.");
 
+/* Prefix the pending ValueError's message with `prefix` (other exceptions pass unchanged). */
+static void prefix_value_error(const char* prefix) {
+  PyObject *ex_type, *ex_value, *ex_tb;
+  if (!PyErr_ExceptionMatches(PyExc_ValueError)) return;
+  PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
+  PyErr_Format(PyExc_ValueError, "%s%S", prefix, ex_value ? ex_value : Py_None);
+  Py_XDECREF(ex_type);
+  Py_XDECREF(ex_value);
+  Py_XDECREF(ex_tb);
+}
+
 static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyObject *r, *ex_type, *ex_value, *ex_tb;
+  PyObject* r;
   if (nargs != 9) {
     PyErr_SetString(PyExc_TypeError,
                     "rigid_step(base_pos, base_quat, base_lin, base_ang, joint_states, commands, "
@@ -1912,22 +1913,10 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
     PyObject* dargs[5] = {args[4], args[5], args[6], args[7], args[0]};
     r = coupler_drive(self, dargs, 5);
   }
-  if (!r && PyErr_ExceptionMatches(PyExc_ValueError)) {
-    PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
-    PyErr_Format(PyExc_ValueError, "motor: %S", ex_value ? ex_value : Py_None);
-    Py_XDECREF(ex_type);
-    Py_XDECREF(ex_value);
-    Py_XDECREF(ex_tb);
-  }
+  if (!r) prefix_value_error("motor: ");
   return r;
 soil_error:
-  if (PyErr_ExceptionMatches(PyExc_ValueError)) {
-    PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
-    PyErr_Format(PyExc_ValueError, "soil: %S", ex_value ? ex_value : Py_None);
-    Py_XDECREF(ex_type);
-    Py_XDECREF(ex_value);
-    Py_XDECREF(ex_tb);
-  }
+  prefix_value_error("soil: ");
   return NULL;
 }
 
