@@ -256,9 +256,9 @@ class RoverEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)
+        if not all(map(math.isfinite, a.tolist())):  # (scalar checks: numpy's per-call cost
+            raise ValueError(f"action must be finite, got {a.tolist()}")  # dominates here)
+        a = np.minimum(np.maximum(a, -1.0), 1.0)
         self._apply_action(a)
         sim = self.sim
         diverged = False
@@ -272,7 +272,7 @@ class RoverEnv(gym.Env):
 
     def _finish_step(self, a: np.ndarray, diverged: bool):
         sim = self.sim
-        pos = sim.base_position()
+        pos = sim.snapshot().position
         goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
         energy = sim.power.propulsion_energy()
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
@@ -328,27 +328,24 @@ class RoverEnv(gym.Env):
 
     def _observation(self) -> np.ndarray:
         sim = self.sim
+        snap = sim.snapshot()
         obs = np.empty(self._obs_dim)
         idx = self._obs_slices
-        rpy = sim.roll_pitch_yaw()
-        lin_b, ang_b = sim.body_velocity()
-        R = sim.base_rotation()
-        pos = sim.base_position()
-        dx, dy = self.goal[0] - pos[0], self.goal[1] - pos[1]
-        obs[idx["roll_pitch"]] = rpy[:2]
-        obs[idx["ang_vel"]] = ang_b
-        obs[idx["lin_vel"]] = lin_b
-        obs[idx["wheel_speed"]] = sim.wheel_speeds() / self._omega_max
-        obs[idx["motor_current"]] = sim.motor_readout()["current"] / self._current_max
+        nd = self.n_drive
+        # roll_pitch, ang_vel, lin_vel: the first 8 entries (obs_index's order)
+        obs[:8] = snap.rpy[:2] + snap.body_angular_velocity + snap.body_linear_velocity
+        obs[8:8 + nd] = snap.wheel_speeds / self._omega_max
+        obs[8 + nd:8 + 2 * nd] = snap.motor[:, 2] / self._current_max
         obs[idx["prev_action"]] = self._prev_action
-        g = idx["goal"].start  # the goal in the body frame: R^T (dx, dy, 0), first two rows
-        obs[g] = R[0, 0] * dx + R[1, 0] * dy
-        obs[g + 1] = R[0, 1] * dx + R[1, 1] * dy
+        m, pos = snap.matrix, snap.position  # the goal in the body frame: R^T (dx, dy, 0)[:2]
+        dx, dy = self.goal[0] - pos[0], self.goal[1] - pos[1]
+        g = idx["goal"].start
+        obs[g] = m[0] * dx + m[3] * dy
+        obs[g + 1] = m[1] * dx + m[4] * dy
         if self.config["observation"] == "privileged":
-            w = sim.wheels_readout()
             s = sim.terrain.soil_at(pos[0], pos[1])
-            obs[idx["slip"]] = w.slip
-            obs[idx["sinkage"]] = w.sinkage / self._wheel_radii
+            obs[idx["slip"]] = snap.slip
+            obs[idx["sinkage"]] = snap.sinkage / self._wheel_radii
             obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
                                 math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
         self._extra_observation(obs)
@@ -363,38 +360,36 @@ class RoverEnv(gym.Env):
     # ------------------------------------------------------------------ info
     def _info(self, terms: dict[str, float], terminated: bool) -> dict[str, Any]:
         sim = self.sim
-        w = sim.wheels_readout()
+        snap = sim.snapshot()
         pm = sim.power
-        pos = sim.base_position()
+        pos = snap.position
         made_good = self._start_goal_dist - math.hypot(self.goal[0] - pos[0],
                                                        self.goal[1] - pos[1])
-        dist = pm.distance
         energy = pm.propulsion_energy()
-        motor = sim.motor_readout()
+        ms = snap.motor
         info: dict[str, Any] = {f"reward_{k}": float(v) for k, v in terms.items()}
+        moved = made_good > 1e-6
         info.update({
             "power": float(pm.power),
             "power_regen": float(pm.power_regen),
-            "energy": float(energy),
-            "energy_regen": float(pm.propulsion_energy(True)),
-            "hotel_energy": float(pm.hotel_energy),
-            "distance": float(dist),
-            "distance_made_good": float(made_good),
-            "slip": w.slip,
-            "sinkage": w.sinkage,
-            "motor_current": motor["current"],
-            "motor_torque": motor["torque"],
-            "motor_voltage": motor["voltage"],
-            "motor_power": motor["power"],
-            "motor_speed": motor["omega_motor"],
+            "energy": energy,
+            "energy_regen": pm.propulsion_energy(True),
+            "hotel_energy": pm.hotel_energy,
+            "distance": pm.distance,
+            "distance_made_good": made_good,
+            "slip": snap.slip,
+            "sinkage": snap.sinkage,
+            "motor_current": ms[:, 2],
+            "motor_torque": ms[:, 1],
+            "motor_voltage": ms[:, 3],
+            "motor_power": ms[:, 4],
+            "motor_speed": ms[:, 5],
             "is_success": bool(getattr(self, "_success", False)),
-            "episode_energy": float(energy),
-            "episode_energy_per_metre": float(energy / made_good) if made_good > 1e-6
-            else float("inf"),
-            "episode_cost_of_transport": float(
-                energy / (self.rover_cfg.mass * sim.gravity * made_good)) if made_good > 1e-6
-            else float("inf"),
-            "time": float(sim.time),
+            "episode_energy": energy,
+            "episode_energy_per_metre": energy / made_good if moved else math.inf,
+            "episode_cost_of_transport": energy / (self.rover_cfg.mass * sim.gravity
+                                                   * made_good) if moved else math.inf,
+            "time": sim.time,
         })
         return info
 

@@ -181,9 +181,9 @@ class SinkageEscapeEnv(RoverEnv):
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
         w = self.config["reward"]
         sim = self.sim
-        x = sim.base_position()[0]
-        R = sim.base_rotation()
-        tipped = bool(R[2, 2] < self._tip_cos) or step["diverged"]
+        snap = sim.snapshot()
+        x = snap.position[0]
+        tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]: body z . up
         self._success = bool(x >= self.goal[0]) and not tipped
         mg = self.rover_cfg.mass * sim.gravity
         terms = {

@@ -115,7 +115,7 @@ class SlopeTraversalEnv(RoverEnv):
         d = step["goal_dist"]
         self._best_dist = d if self._best_dist is None else min(self._best_dist, d)
         self._history.append(d)
-        tipped = bool(sim.base_rotation()[2, 2] < self._tip_cos) or step["diverged"]
+        tipped = sim.snapshot().matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]
         slid = d > self._best_dist + c["slide_limit"]
         stuck = (len(self._history) > self._window
                  and self._history[-self._window - 1] - d < c["stuck_progress"])

@@ -96,10 +96,11 @@ class TractionControlEnv(RoverEnv):
 
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
         c, w, sim = self.config, self.config["reward"], self.sim
-        vx = float(sim.body_velocity()[0][0])
-        slip = sim.wheels_readout().slip
-        tipped = bool(sim.base_rotation()[2, 2] < self._tip_cos) or step["diverged"]
-        self._success = sim.base_position()[0] >= self.goal[0] and not tipped
+        snap = sim.snapshot()
+        vx = snap.body_linear_velocity[0]
+        slip = snap.slip
+        tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]: body z . up
+        self._success = snap.position[0] >= self.goal[0] and not tipped
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
             "speed": -w["w_speed"] * (vx - c["target_speed"]) ** 2 / c["control_rate"],

@@ -9,6 +9,8 @@ Building blocks (issue 3):
 * :mod:`wtim_gym.sim.rover_config` -- :class:`RoverConfig` from ``configs/rovers/*.yaml``.
 * :mod:`wtim_gym.sim.rover_assets` -- :func:`load_rover` into a PyBullet client (inertia from
   file, joint maps, released motors, steering, rocker differential).
+* :mod:`wtim_gym.sim.readout` -- :class:`Snapshot` (the rover's state after a step, read once)
+  and :class:`WheelReadout` (per-wheel soil quantities).
 """
 
 from wtim_gym.sim.motor import (
@@ -19,6 +21,7 @@ from wtim_gym.sim.motor import (
     magmotor_s28_like,
 )
 from wtim_gym.sim.power import PowerMeter
+from wtim_gym.sim.readout import Snapshot, WheelReadout
 from wtim_gym.sim.rover_assets import LoadedRover, load_rover
 from wtim_gym.sim.rover_config import (
     DifferentialSpec,
@@ -37,8 +40,10 @@ __all__ = [
     "MotorParams",
     "PowerMeter",
     "RoverConfig",
+    "Snapshot",
     "SpeedLoopGains",
     "SteeringSpec",
+    "WheelReadout",
     "WheelSpec",
     "list_rovers",
     "load_rover",

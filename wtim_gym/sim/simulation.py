@@ -30,12 +30,9 @@ Frames: world Σ0 (x forward at yaw 0, y left, z up). Body frame: the base's ine
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -43,6 +40,7 @@ from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
+from wtim_gym.sim.readout import Snapshot, WheelReadout, read_snapshot
 from wtim_gym.sim.rover_assets import (
     LoadedRover,
     add_reflected_inertia,
@@ -85,23 +83,20 @@ def _diverged(exc: ValueError) -> SimulationError:
                            "simulation")
 
 
-@dataclass
-class WheelReadout:
-    """Per-wheel soil quantities of the last physics step, arrays of shape (n_wheels,).
+class _ReadoutBlock:
+    """``Simulation.cached_readout()``'s context: the snapshot is shared inside (a class, not
+    a generator context manager: that cost ~5 µs of an env step)."""
 
-    force/torque are in each wheel's soil frame Σ2 (N, N m): drawbar pull force[:, 0], lateral
-    force[:, 1], normal load force[:, 2], soil torque about the axle torque[:, 1].
-    """
+    __slots__ = ("_sim",)
 
-    force: np.ndarray
-    torque: np.ndarray
-    slip: np.ndarray          # slip ratio, eq. (20), [-1, 1]
-    slip_angle: np.ndarray    # rad
-    sinkage: np.ndarray       # mid-plane sinkage below the local surface [m]
-    theta_f: np.ndarray       # entry angle [rad]
-    contact: np.ndarray       # bool
-    soil_index: np.ndarray    # index into Terrain.soils
-    clearance: np.ndarray     # wheel-centre height above the surface [m]
+    def __init__(self, sim: Simulation) -> None:
+        self._sim = sim
+
+    def __enter__(self) -> None:
+        self._sim._memo_on, self._sim._snap = True, None
+
+    def __exit__(self, *exc: object) -> None:
+        self._sim._memo_on, self._sim._snap = False, None
 
 
 class Simulation:
@@ -188,8 +183,10 @@ class Simulation:
             self._setup_rigid()
         self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
         self._lumped_run = self._make_lumped_run()
-        # memoized Bullet reads inside a cached_readout() block (None outside: fresh reads)
-        self._readout_cache: dict[str, Any] | None = None
+        # the snapshot shared inside a cached_readout() block (None outside: fresh reads)
+        self._memo_on = False
+        self._snap: Snapshot | None = None
+        self._readout_block = _ReadoutBlock(self)
         self._heightfield_dirty = False
         self.time = 0.0
         self.dug_volume = 0.0
@@ -327,7 +324,8 @@ class Simulation:
             self.wheel_axle_inertia, self._driven_pos])
         self._coupler.set_motors(np.ascontiguousarray(params, dtype=np.float64))
         self._motor_state = np.zeros((m.n, 9))
-        self._synced_energy = np.zeros((2, m.n))
+        # the C energy counters (drawn, returned) at the last _sync_power [J]
+        self._synced_energy = ([0.0] * m.n, [0.0] * m.n)
         self._path = 0.0
         self._path_t = 0.0
         self._path_z0 = None
@@ -377,7 +375,7 @@ class Simulation:
         if c.shape != self._cmd.shape:
             raise ValueError(f"command must have shape {self._cmd.shape} (driven wheels), got "
                              f"{c.shape}")
-        if not np.all(np.isfinite(c)):
+        if not all(map(math.isfinite, c.tolist())):
             raise ValueError(f"command must be finite, got {c.tolist()}")
         self._cmd[...] = c
 
@@ -397,8 +395,7 @@ class Simulation:
         """Advance ``n`` physics steps of ``dt`` with the current commands."""
         if self._path_z0 is None:
             self._path_z0 = self._last_base[2]
-        if self._readout_cache is not None:
-            self._readout_cache.clear()
+        self._snap = None
         if self._lumped:
             self._lumped_run(int(n))
         else:
@@ -439,28 +436,18 @@ class Simulation:
             return
         ms = self._motor_state
         self._coupler.motor_state(ms)
-        drawn = ms[:, 7] - self._synced_energy[0]
-        returned = ms[:, 8] - self._synced_energy[1]
-        self._synced_energy[0] = ms[:, 7]
-        self._synced_energy[1] = ms[:, 8]
+        # in scalars over the few motors (numpy's per-call cost dominated an env step)
+        drawn_total, returned_total = ms[:, 7].tolist(), ms[:, 8].tolist()
+        drawn0, returned0 = self._synced_energy
+        drawn = [max(e - e0, 0.0) for e, e0 in zip(drawn_total, drawn0, strict=True)]
+        returned = [min(e - e0, 0.0) for e, e0 in zip(returned_total, returned0, strict=True)]
+        self._synced_energy = (drawn_total, returned_total)
         z = self._last_base[2]
-        self.power.add_energy(np.maximum(drawn, 0.0), np.minimum(returned, 0.0), self._path_t,
-                              self._path, z - self._path_z0, power=ms[:, 4])
+        self.power.add_energy(drawn, returned, self._path_t, self._path, z - self._path_z0,
+                              power=ms[:, 4].tolist())
         self._path = 0.0
         self._path_t = 0.0
         self._path_z0 = z
-
-    def motor_readout(self) -> dict[str, np.ndarray]:
-        """Last physics step's motor quantities per driven wheel: torque [N m], current [A],
-        voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
-        def read() -> dict[str, np.ndarray]:
-            ms = np.empty_like(self._motor_state)  # fresh: the entries are views of it
-            self._coupler.motor_state(ms)
-            return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
-                    "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
-
-        # inside cached_readout() every caller gets the same arrays (fresh each step)
-        return dict(self._cached("motor", read))
 
     def _physics_step_lumped(self) -> None:
         """:meth:`_physics_step` for a rigid chassis: the wheels' soil forces go on the base as
@@ -587,88 +574,83 @@ class Simulation:
         self.time += self.dt
 
     # ---------------------------------------------------------------- readout
-    def _cached(self, key: str, read: Callable[[], Any]) -> Any:
-        c = self._readout_cache
-        if c is None:
-            return read()
-        if key not in c:
-            c[key] = read()
-        return c[key]
+    def snapshot(self) -> Snapshot:
+        """The rover's state after the last physics step, read from Bullet once
+        (:class:`~wtim_gym.sim.readout.Snapshot`). Inside a :meth:`cached_readout` block it is
+        read once and shared by every readout method until the next :meth:`step`."""
+        snap = self._snap
+        if snap is None:
+            snap = read_snapshot(self.p, self.cid, self.rover.body, self._driven, self._coupler,
+                                 len(self._wheel_links))
+            if self._memo_on:
+                self._snap = snap
+        return snap
 
-    @contextlib.contextmanager
-    def cached_readout(self) -> Iterator[None]:
-        """A block in which the readout methods read Bullet once each and reuse the value (an
-        environment step reads the pose several times). Nothing may change the rover's
-        state inside the block except :meth:`step` (which clears the memo)."""
-        self._readout_cache = {}
-        try:
-            yield
-        finally:
-            self._readout_cache = None
-
-    def _pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float, float]]:
-        return self._cached("pose", lambda: self.p.getBasePositionAndOrientation(
-            self.rover.body, physicsClientId=self.cid))
+    def cached_readout(self) -> _ReadoutBlock:
+        """A block (``with sim.cached_readout(): ...``) in which the readout methods share one
+        :meth:`snapshot` (an environment step reads the pose several times). Nothing may change
+        the rover's state inside the block except :meth:`step` (which drops the snapshot)."""
+        return self._readout_block
 
     def base_position(self) -> tuple[float, float, float]:
         """Base centre of mass in the world [m]."""
-        return self._pose()[0]
+        if self._memo_on:
+            return self.snapshot().position
+        return self.p.getBasePositionAndOrientation(self.rover.body, physicsClientId=self.cid)[0]
 
     def base_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,) [m], quaternion (4,) x y z w) of the base's inertial frame."""
-        pos, orn = self._pose()
+        if self._memo_on:
+            snap = self.snapshot()
+            pos, orn = snap.position, snap.orientation
+        else:
+            pos, orn = self.p.getBasePositionAndOrientation(self.rover.body,
+                                                            physicsClientId=self.cid)
         return np.array(pos), np.array(orn)
 
     def base_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """(linear (3,) [m/s], angular (3,) [rad/s]) velocity of the base, world frame."""
-        lin, ang = self._cached("vel", lambda: self.p.getBaseVelocity(
-            self.rover.body, physicsClientId=self.cid))
+        if self._memo_on:
+            snap = self.snapshot()
+            lin, ang = snap.linear_velocity, snap.angular_velocity
+        else:
+            lin, ang = self.p.getBaseVelocity(self.rover.body, physicsClientId=self.cid)
         return np.array(lin), np.array(ang)
-
-    def _rotation(self) -> np.ndarray:
-        return self._cached("R", lambda: np.array(self._cached(
-            "m", lambda: self.p.getMatrixFromQuaternion(self._pose()[1]))).reshape(3, 3))
 
     def base_rotation(self) -> np.ndarray:
         """3x3 rotation matrix body -> world."""
-        return self._rotation().copy()
+        return self.snapshot().rotation
 
     def body_velocity(self) -> tuple[np.ndarray, np.ndarray]:
         """Base linear and angular velocity in the body frame."""
-        (lx, ly, lz), (ax, ay, az) = self._cached("vel", lambda: self.p.getBaseVelocity(
-            self.rover.body, physicsClientId=self.cid))
-        m = self._cached("m", lambda: self.p.getMatrixFromQuaternion(self._pose()[1]))
-        # R^T v with R row-major in m, in scalars: a 3x3 numpy product would go through BLAS
-        # (whose idle threads then spin on the other cores)
-        return (np.array((m[0] * lx + m[3] * ly + m[6] * lz, m[1] * lx + m[4] * ly + m[7] * lz,
-                          m[2] * lx + m[5] * ly + m[8] * lz)),
-                np.array((m[0] * ax + m[3] * ay + m[6] * az, m[1] * ax + m[4] * ay + m[7] * az,
-                          m[2] * ax + m[5] * ay + m[8] * az)))
+        snap = self.snapshot()
+        return np.array(snap.body_linear_velocity), np.array(snap.body_angular_velocity)
 
     def roll_pitch_yaw(self) -> np.ndarray:
         """(roll, pitch, yaw) of the base [rad] (Bullet's x-y-z Euler angles)."""
-        return np.array(self._cached("rpy", lambda: self.p.getEulerFromQuaternion(
-            self._pose()[1])))
+        return np.array(self.snapshot().rpy)
 
     def wheel_speeds(self) -> np.ndarray:
         """Driven wheels' joint speeds [rad/s]."""
-        w = self._cached("wheel_speeds", lambda: np.array(
-            [s[1] for s in self.p.getJointStates(self.rover.body, self._driven,
-                                                 physicsClientId=self.cid)]))
-        return w.copy()
+        return self.snapshot().wheel_speeds.copy()
+
+    def motor_readout(self) -> dict[str, np.ndarray]:
+        """Last physics step's motor quantities per driven wheel: torque [N m], current [A],
+        voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
+        if self._memo_on:  # every caller in the block gets views of the same fresh array
+            return self.snapshot().motor_readout()
+        ms = np.empty_like(self._motor_state)
+        self._coupler.motor_state(ms)
+        return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
+                "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
 
     def wheels_readout(self) -> WheelReadout:
         """Soil quantities per wheel from the last physics step."""
-        def read() -> WheelReadout:
-            r = np.empty((len(self._wheel_links), 16))  # fresh: the fields are views of it
-            self._coupler.results(r)
-            flags = r[:, 12].astype(np.int64)
-            return WheelReadout(force=r[:, 0:3], torque=r[:, 3:6], slip=r[:, 6],
-                                slip_angle=r[:, 7], sinkage=r[:, 11], theta_f=r[:, 8],
-                                contact=(flags & 1) != 0, soil_index=r[:, 13].astype(np.int64),
-                                clearance=r[:, 15])
-
-        return self._cached("wheels", read)  # one readout per step inside cached_readout()
+        if self._memo_on:
+            return self.snapshot().wheels()
+        r = np.empty((len(self._wheel_links), 16))  # fresh: the fields are views of it
+        self._coupler.results(r)
+        return WheelReadout.from_results(r)
 
     def is_upside_down(self, limit: float = math.radians(90.0)) -> bool:
         """Tilt of the body z axis from world up beyond ``limit`` [rad] (tipped over)."""
