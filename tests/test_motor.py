@@ -350,6 +350,53 @@ def test_power_meter_with_motor_bank_end_to_end():
     assert 0.0 < pm.cost_of_transport() < 10.0
 
 
+def test_power_meter_add_energy_equals_stepwise_updates():
+    """Energies integrated elsewhere (the C motor model, step by step) add up as update()'s."""
+    rng = np.random.default_rng(7)
+    powers = rng.uniform(-20.0, 60.0, (50, 3))
+    dt = 0.005
+    stepwise = PowerMeter(3, mass=50.0, hotel_power=10.0, regen_efficiency=0.6)
+    bulk = PowerMeter(3, mass=50.0, hotel_power=10.0, regen_efficiency=0.6)
+    for p in powers:
+        stepwise.update(p, dt, distance=0.002, dz=0.001)
+    drawn = np.maximum(powers, 0.0).sum(axis=0) * dt
+    returned = np.minimum(powers, 0.0).sum(axis=0) * dt
+    bulk.add_energy(drawn.tolist(), returned, 50 * dt, 0.1, 0.05, power=powers[-1])
+    assert bulk.propulsion_energy() == pytest.approx(stepwise.propulsion_energy(), rel=1e-12)
+    assert bulk.propulsion_energy(True) == pytest.approx(stepwise.propulsion_energy(True),
+                                                         rel=1e-12)
+    assert (bulk.time, bulk.distance, bulk.ascent) == pytest.approx((0.25, 0.1, 0.05))
+    assert bulk.hotel_energy == pytest.approx(stepwise.hotel_energy)
+    # power: the last step's (as update's), or the interval's mean without one
+    assert bulk.power == pytest.approx(stepwise.power)
+    assert bulk.power_regen == pytest.approx(stepwise.power_regen)
+    mean = PowerMeter(3, mass=50.0, regen_efficiency=0.5)
+    mean.add_energy([1.0, 2.0, 0.0], [0.0, 0.0, -0.5], 2.0)
+    assert mean.power == 1.5 and mean.power_regen == 1.5 - 0.5 * 0.25
+    assert isinstance(mean.power, float)
+    idle = PowerMeter(2, mass=50.0)
+    idle.add_energy([0.0, 0.0], [0.0, 0.0], 1.0, power=np.zeros(2))
+    assert type(idle.power) is float and type(idle.power_regen) is float
+
+
+@pytest.mark.parametrize(("drawn", "returned", "dt", "words"), [
+    ([1.0, -0.1], [0.0, 0.0], 1.0, ">= 0"),
+    ([1.0, 0.0], [0.1, 0.0], 1.0, "<= 0"),
+    ([math.nan, 0.0], [0.0, 0.0], 1.0, "finite"),
+    ([1.0, 0.0], [0.0, -math.inf], 1.0, "finite"),
+    ([1.0, 0.0, 0.0], [0.0, 0.0], 1.0, "shape"),
+    ([1.0, 0.0], [0.0, 0.0], 0.0, "dt"),
+])
+def test_power_meter_add_energy_rejects_bad_input_and_keeps_state(drawn, returned, dt, words):
+    pm = PowerMeter(2, mass=50.0, hotel_power=5.0)
+    pm.add_energy([1.0, 2.0], [-0.5, 0.0], 1.0, 1.0)
+    before = (pm.propulsion_energy(True), pm.time, pm.distance, pm.hotel_energy, pm.power)
+    with pytest.raises(ValueError, match=words):
+        pm.add_energy(drawn, returned, dt)
+    assert (pm.propulsion_energy(True), pm.time, pm.distance, pm.hotel_energy,
+            pm.power) == before
+
+
 # ------------------------------------------------------------------------------------ validation
 @pytest.mark.parametrize(
     ("field", "value"),

@@ -148,8 +148,8 @@ class PowerMeter:
             pos, neg = sum_pos / dt, sum_neg / dt
         else:
             pw = np.asarray(power, dtype=np.float64).tolist()
-            pos = sum(v for v in pw if v > 0.0)
-            neg = sum(v for v in pw if v < 0.0)
+            pos = sum((v for v in pw if v > 0.0), 0.0)  # a float also when none is
+            neg = sum((v for v in pw if v < 0.0), 0.0)
         self.power = pos
         self.power_regen = pos + self.regen_efficiency * neg
         self._advance(dt, distance, dz)
