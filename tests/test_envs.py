@@ -173,6 +173,29 @@ def test_invalid_config_values_raise(env_id):
             _make(env_id, **kwargs)
 
 
+@pytest.mark.parametrize("value", [0.0, -9.81, math.nan, math.inf, 150.0, "9.81"])
+def test_invalid_gravity_raises_naming_it(value):
+    with pytest.raises(ValueError, match="gravity"):
+        _make("wtim_gym/TractionControl-v0", gravity=value)
+
+
+def test_gravity_key_sets_the_world():
+    """On the Moon the soil carries m * 1.62 N and the wheels sink less than on Earth."""
+    sink = {}
+    for g in (9.80665, 1.62):
+        env = _make("wtim_gym/TractionControl-v0", gravity=g)
+        try:
+            env.reset(seed=0)
+            sim = env.unwrapped.sim
+            assert sim.gravity == g
+            r = sim.wheels_readout()
+            assert r.force[:, 2].sum() == pytest.approx(sim.cfg.mass * g, rel=0.03)
+            sink[g] = float(np.mean(r.sinkage))
+        finally:
+            env.close()
+    assert 0.0 < sink[1.62] < 0.6 * sink[9.80665]
+
+
 # ---------------------------------------------------------------------------- checkers
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_gymnasium_env_checker(env_id):

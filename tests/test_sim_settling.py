@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from wtim_gym.sim.simulation import Simulation
+from wtim_gym.sim.simulation import GRAVITY, Simulation
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import steady_state
 
@@ -58,11 +58,15 @@ CASES = [
     pytest.param("mer", "paper_table6_clay", 1 / 400, id="mer-clay-400"),
     pytest.param("mer", "wong_lete_sand", 1 / 200, id="mer-lete-200",
                  marks=pytest.mark.xfail(strict=False, reason=MER_200)),
+    # other worlds: the coupler's implicit steps take the world's gravity (Moon 1.62, Mars 3.721)
+    pytest.param("husky", "lunar_nominal", 1 / 200, 1.62, id="husky-lunar-moon-200"),
+    pytest.param("ugv8", "lunar_nominal", 1 / 200, 1.62, id="ugv8-lunar-moon-200"),
+    pytest.param("mer", "wong_lete_sand", 1 / 400, 3.721, id="mer-lete-mars-400"),
 ]
 
 
-def _drop(rover: str, soil: str, dt: float, duration: float = 2.0):
-    sim = Simulation(rover, Terrain.flat(soil, 8.0, 0.05), dt=dt)
+def _drop(rover: str, soil: str, dt: float, gravity: float, duration: float = 2.0):
+    sim = Simulation(rover, Terrain.flat(soil, 8.0, 0.05), dt=dt, gravity=gravity)
     n = int(round(duration / dt))
     z = np.empty(n)
     fz = np.empty((n, len(sim.wheels)))
@@ -77,10 +81,10 @@ def _drop(rover: str, soil: str, dt: float, duration: float = 2.0):
 def dropped():
     cache: dict = {}
 
-    def get(rover, soil, dt):
-        key = (rover, soil, dt)
+    def get(rover, soil, dt, gravity=GRAVITY):
+        key = (rover, soil, dt, gravity)
         if key not in cache:
-            cache[key] = _drop(rover, soil, dt)
+            cache[key] = _drop(rover, soil, dt, gravity)
         return cache[key]
 
     yield get
@@ -88,9 +92,19 @@ def dropped():
         sim.close()
 
 
-@pytest.mark.parametrize("rover,soil,dt", CASES)
-def test_settles_without_bouncing(dropped, rover, soil, dt):
-    sim, z, fz = dropped(rover, soil, dt)
+def _case(param):
+    """A case with the Earth's gravity unless it names another."""
+    values = tuple(param.values)
+    return pytest.param(*values, *((GRAVITY,) if len(values) == 3 else ()), id=param.id,
+                        marks=param.marks)
+
+
+CASES = [_case(c) for c in CASES]
+
+
+@pytest.mark.parametrize("rover,soil,dt,gravity", CASES)
+def test_settles_without_bouncing(dropped, rover, soil, dt, gravity):
+    sim, z, fz = dropped(rover, soil, dt, gravity)
     r = sim.wheels_readout()
     h_static = float(np.mean(r.sinkage))
     assert h_static > 0.0 and np.all(r.contact)
@@ -112,9 +126,9 @@ def test_settles_without_bouncing(dropped, rover, soil, dt):
     assert np.linalg.norm(lin) < 2e-3 and np.linalg.norm(ang) < 1e-2
 
 
-@pytest.mark.parametrize("rover,soil,dt", CASES)
-def test_static_sinkage_matches_steady_state(dropped, rover, soil, dt):
-    sim, _, _ = dropped(rover, soil, dt)
+@pytest.mark.parametrize("rover,soil,dt,gravity", CASES)
+def test_static_sinkage_matches_steady_state(dropped, rover, soil, dt, gravity):
+    sim, _, _ = dropped(rover, soil, dt, gravity)
     r = sim.wheels_readout()
     load = r.force[:, 2]
     weight = sim.cfg.mass * sim.gravity

@@ -9,6 +9,7 @@ rover: husky
 control: speed
 control_rate: 20.0
 physics_dt: 0.005
+gravity: 9.80665
 observation: proprioceptive
 domain_randomization: false
 dr_ranges:

@@ -96,6 +96,7 @@ class RoverEnv(gym.Env):
     control_rate          20.0                    agent decisions per simulated second [Hz]
     physics_dt            0.005                   physics step [s] (frame skip 1/(rate·dt));
                                                   above 0.005 the soil coupling rings (warned)
+    gravity               9.80665                 [m/s²] (Mars 3.721, Moon 1.62)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
     domain_randomization  False                   randomise the soils per episode
     dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive)
@@ -128,6 +129,7 @@ class RoverEnv(gym.Env):
             "control": "speed",
             "control_rate": 20.0,
             "physics_dt": 0.005,
+            "gravity": 9.80665,
             "observation": "proprioceptive",
             "domain_randomization": False,
             "dr_ranges": dict(DEFAULT_DR_RANGES),
@@ -185,6 +187,10 @@ class RoverEnv(gym.Env):
             raise ValueError(f"control_rate = {c['control_rate']!r} Hz: must be in [1, 100]")
         if not (isinstance(c["physics_dt"], int | float) and 1e-4 <= c["physics_dt"] <= 0.02):
             raise ValueError(f"physics_dt = {c['physics_dt']!r} s: must be in [1e-4, 0.02]")
+        g = c["gravity"]
+        if not (isinstance(g, int | float) and math.isfinite(g) and 0.0 < g < 100.0):
+            raise ValueError(f"gravity = {g!r} m/s^2: must be in (0, 100) (Earth 9.80665, "
+                             "Mars 3.721, Moon 1.62)")
         if c["physics_dt"] * c["control_rate"] > 1.0:
             raise ValueError("physics_dt must not exceed the control period 1/control_rate")
         for k, (lo, hi) in c["dr_ranges"].items():
@@ -239,7 +245,8 @@ class RoverEnv(gym.Env):
         start = self._start_pose()
         self.sim = Simulation(self.rover_cfg, terrain, options=self.options,
                               dt=self.config["physics_dt"], control=self.config["control"],
-                              start=start, gui=self.render_mode == "human")
+                              start=start, gui=self.render_mode == "human",
+                              gravity=self.config["gravity"])
         self._prepare_episode()
         self.goal = np.asarray(self._goal(), dtype=float)
         self._prev_action[...] = 0.0

@@ -197,7 +197,7 @@ class SingleWheelRig:
         t = self.terrain
         self._coupler = _wtim_sim.Coupler(
             b"".join(s._c for s in t.soils), wheel._c, self.options._c, t.memory.as_tuple(),
-            t.heights, t.heights0, (t.x0, t.y0), (t.dx, t.dy), t.soil_map)
+            t.heights, t.heights0, (t.x0, t.y0), (t.dx, t.dy), t.soil_map, gravity=GRAVITY)
         self._coupler.set_damping(*self._damping(float(damping_ratio), total_mass))
         self._readout = np.zeros((1, 16))
         self.time = 0.0

@@ -51,6 +51,8 @@ typedef struct {
   wtimResult* res_sub;                /* (n,) results of the wheels stamping this step        */
   int* idx_sub;                       /* (n,) their wheel indices                             */
   double* damp_ref;                   /* (n,) sinkage at which it is fully on [m] */
+  double gravity;                     /* magnitude of gravity [m/s^2]: the implicit steps'
+                                         first estimate of the other forces and their bound  */
   /* articulated suspension (set_mobility): the coupled implicit step of all wheels at once */
   double* mob;                        /* (2n, 2n) mobility of the wheel centres along x2, N  */
   double* mob_pre;                    /* (n, 2) motor torque from mobility_step, valid flag  */
@@ -139,17 +141,23 @@ static int get_bytes(PyObject* o, size_t unit, const char* what, void** out, int
 }
 
 static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
-  static char* kwlist[] = {"soils",  "wheels",  "options", "memory",   "heights",
-                           "heights0", "origin", "spacing", "soil_map", NULL};
+  static char* kwlist[] = {"soils",    "wheels", "options", "memory",   "heights",
+                           "heights0", "origin", "spacing", "soil_map", "gravity", NULL};
   PyObject *soils, *wheels, *options, *hs, *hs0, *smap = Py_None;
   double mem[4], x0, y0, dx, dy;
   void* tmp = NULL;
   int cnt, nopt;
   wtimError err;
-  if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO(dddd)OO(dd)(dd)|O", kwlist, &soils, &wheels,
+  self->gravity = 9.80665;
+  if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO(dddd)OO(dd)(dd)|Od", kwlist, &soils, &wheels,
                                    &options, &mem[0], &mem[1], &mem[2], &mem[3], &hs, &hs0, &x0,
-                                   &y0, &dx, &dy, &smap))
+                                   &y0, &dx, &dy, &smap, &self->gravity))
     return -1;
+  if (!(self->gravity > 0.0 && self->gravity < 100.0)) {
+    PyErr_Format(PyExc_ValueError, "gravity = %g m/s^2 is invalid: must be in (0, 100)",
+                 self->gravity);
+    return -1;
+  }
   if (get_bytes(soils, sizeof(wtimSoil), "soils", (void**)&self->soils, &self->nsoil) < 0)
     return -1;
   if (get_bytes(wheels, sizeof(wtimWheel), "wheels", (void**)&self->wheels, &self->n) < 0)
@@ -1045,9 +1053,9 @@ static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
   wtimState st = self->planar[wi];
   wtimResult r1;
   double G, dv0, dvs, a, dv, dF;
-  G = V[2] != 0.0 ? m * (vn - V[0]) / dt - V[1] : -m * 9.81 * N[2];
+  G = V[2] != 0.0 ? m * (vn - V[0]) / dt - V[1] : -m * self->gravity * N[2];
   {
-    const double gmax = m * 9.81 + fabs(Fn);
+    const double gmax = m * self->gravity + fabs(Fn);
     if (!isfinite(G)) G = 0.0;
     if (fabs(G) > gmax) G = copysign(gmax, G);
   }
@@ -1108,7 +1116,7 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   /* the other forces on this wheel's share: bounded by its weight and the soil force (the
    * estimate from one step's velocity change is noisy when contacts switch) */
   {
-    const double gmax = m * 9.81 + fabs(Fx);
+    const double gmax = m * self->gravity + fabs(Fx);
     if (!isfinite(G)) G = 0.0;
     if (fabs(G) > gmax) G = copysign(gmax, G);
   }
@@ -1950,7 +1958,11 @@ static PyTypeObject CouplerType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "wtim_gym._wtim_sim.Coupler",
     .tp_basicsize = sizeof(Coupler),
     .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "Per-rover hot path: link states -> soil forces, soil memory, belly pressure.",
+    .tp_doc = "Coupler(soils, wheels, options, memory, heights, heights0, origin, spacing,\n"
+              "        soil_map=None, gravity=9.80665)\n\n"
+              "Per-rover hot path: link states -> soil forces, soil memory, belly pressure.\n"
+              "gravity [m/s^2] (the Bullet world's, in (0, 100)): the implicit steps' first\n"
+              "estimate of the other forces on a wheel's share of the mass and their bound.",
     .tp_new = PyType_GenericNew,
     .tp_init = (initproc)coupler_init,
     .tp_dealloc = (destructor)coupler_dealloc,
