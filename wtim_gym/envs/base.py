@@ -164,6 +164,11 @@ class RoverEnv(gym.Env):
         self.action_space = spaces.Box(-1.0, 1.0, (n_drive + n_steer,), np.float32)
         self._obs_dim = self._observation_size()
         self._obs_slices = self.obs_index()
+        idx = self._obs_slices
+        if not (idx["roll_pitch"].stop == idx["ang_vel"].start
+                and idx["ang_vel"].stop == idx["lin_vel"].start):
+            raise TypeError("obs_index(): roll_pitch, ang_vel and lin_vel must be contiguous")
+        self._obs_attitude_rates = slice(idx["roll_pitch"].start, idx["lin_vel"].stop)
         self._wheel_radii = np.array([ws.radius for ws in self.rover_cfg.wheels])
         self.observation_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float64)
         self.sim = None
@@ -338,11 +343,11 @@ class RoverEnv(gym.Env):
         snap = sim.snapshot()
         obs = np.empty(self._obs_dim)
         idx = self._obs_slices
-        nd = self.n_drive
-        # roll_pitch, ang_vel, lin_vel: the first 8 entries (obs_index's order)
-        obs[:8] = snap.rpy[:2] + snap.body_angular_velocity + snap.body_linear_velocity
-        obs[8:8 + nd] = snap.wheel_speeds / self._omega_max
-        obs[8 + nd:8 + 2 * nd] = snap.motor[:, 2] / self._current_max
+        # roll_pitch, ang_vel, lin_vel: 8 contiguous entries (obs_index's order), in one go
+        obs[self._obs_attitude_rates] = (snap.rpy[:2] + snap.body_angular_velocity
+                                         + snap.body_linear_velocity)
+        obs[idx["wheel_speed"]] = snap.wheel_speeds / self._omega_max
+        obs[idx["motor_current"]] = snap.motor[:, 2] / self._current_max
         obs[idx["prev_action"]] = self._prev_action
         m, pos = snap.matrix, snap.position  # the goal in the body frame: R^T (dx, dy, 0)[:2]
         dx, dy = self.goal[0] - pos[0], self.goal[1] - pos[1]
