@@ -102,6 +102,9 @@ class RoverEnv(gym.Env):
     dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive)
     reward                task-specific           reward weights (each term is in ``info``)
     soil_options          {}                      ModelOptions keyword arguments for the core
+    slip_sinkage_length   0.0                     [wheel radii] travel over which the slip in
+                                                  Ding's n = n0 + n1|s| follows the kinematic
+                                                  slip (0: instantaneous; Simulation's doc)
     render_width/height   320 / 240               rgb_array frame size [px]
     ====================  ======================  ==============================================
 
@@ -135,6 +138,7 @@ class RoverEnv(gym.Env):
             "dr_ranges": dict(DEFAULT_DR_RANGES),
             "reward": {},
             "soil_options": {},
+            "slip_sinkage_length": 0.0,
             "render_width": 320,
             "render_height": 240,
         }
@@ -251,7 +255,8 @@ class RoverEnv(gym.Env):
         self.sim = Simulation(self.rover_cfg, terrain, options=self.options,
                               dt=self.config["physics_dt"], control=self.config["control"],
                               start=start, gui=self.render_mode == "human",
-                              gravity=self.config["gravity"])
+                              gravity=self.config["gravity"],
+                              slip_sinkage_length=self.config["slip_sinkage_length"])
         self._prepare_episode()
         self.goal = np.asarray(self._goal(), dtype=float)
         self._prev_action[...] = 0.0

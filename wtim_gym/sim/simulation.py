@@ -118,13 +118,18 @@ class Simulation:
             wheel's share of the mass on its static soil stiffness (WTIM is quasi-static and
             has none; compaction is strongly dissipative, cf. Chrono SCM's damping term);
             0 disables it.
+        slip_sinkage_length: relaxation of the slip in Ding's slip-sinkage exponent
+            n = n0 + n1 |s| [wheel radii]: each wheel's |s| there follows the kinematic slip
+            over this much travel (rim or centre speed, the larger) instead of instantly, so
+            that a wheel at creep speed, whose slip ratio swings with mm/s of chassis motion,
+            does not soften its soil by ~10x within one step; 0 (default) is instantaneous.
     """
 
     def __init__(self, rover: str | RoverConfig = "husky", terrain: Terrain | None = None, *,
                  options: ModelOptions | None = None, dt: float = 1.0 / 400.0,
                  control: str = "speed", start: Sequence[float] = (0.0, 0.0, 0.0),
                  gui: bool = False, belly: bool = True, gravity: float = GRAVITY,
-                 damping_ratio: float = 1.0) -> None:
+                 damping_ratio: float = 1.0, slip_sinkage_length: float = 0.0) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
         if control not in CONTROL_MODES:
@@ -161,6 +166,7 @@ class Simulation:
             self.options._c, self.terrain.memory.as_tuple(), self.terrain.heights,
             self.terrain.heights0, (self.terrain.x0, self.terrain.y0),
             (self.terrain.dx, self.terrain.dy), self.terrain.soil_map, gravity=self.gravity)
+        self._coupler.set_slip_sinkage(float(slip_sinkage_length))
         self._setup_belly()
         self._setup_damping(float(damping_ratio), start)
         # the implicit steps of travel and normal motion (Coupler.drive) need each wheel's

@@ -53,6 +53,12 @@ typedef struct {
   double* damp_ref;                   /* (n,) sinkage at which it is fully on [m] */
   double gravity;                     /* magnitude of gravity [m/s^2]: the implicit steps'
                                          first estimate of the other forces and their bound  */
+  /* slip-sinkage relaxation (set_slip_sinkage): the |slip| in Ding's exponent n = n0 + n1 |s|
+   * is a per-wheel state that follows the kinematic |s| over a travel of sn_len wheel radii */
+  double sn_len;                      /* relaxation length [wheel radii]; 0: instantaneous   */
+  double sn_dt;                       /* the last drive()'s dt [s] (0 before the first)      */
+  double* sn;                         /* (n,) the relaxed (signed) slip of each wheel        */
+  wtimSoil* wsoil;                    /* (n,) each wheel's soil with n = n0 + n1 |sn|, n1 = 0 */
   /* articulated suspension (set_mobility): the coupled implicit step of all wheels at once */
   double* mob;                        /* (2n, 2n) mobility of the wheel centres along x2, N  */
   double* mob_pre;                    /* (n, 2) motor torque from mobility_step, valid flag  */
@@ -83,6 +89,12 @@ enum { MP_KT, MP_R, MP_N, MP_ETA, MP_VMAX, MP_IMAX, MP_VISC, MP_COUL, MP_OEPS, M
 enum { MS_INT, MS_TORQUE, MS_CURRENT, MS_VOLTAGE, MS_POWER, MS_OMEGA, MS_SAT, MS_EPOS, MS_ENEG,
        MS_COUNT };
 
+/* The soil wheel wi is evaluated on: its soil under the centre, or with the slip-sinkage
+ * relaxation on, that soil with the relaxed exponent (compute_core fills it). */
+static const wtimSoil* wheel_soil(const Coupler* self, int wi) {
+  return self->wsoil ? self->wsoil + wi : self->soils + self->soil_idx[wi];
+}
+
 static void coupler_dealloc(Coupler* self) {
   Py_XDECREF(self->heights);
   Py_XDECREF(self->heights0);
@@ -107,6 +119,8 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->res_sub);
   PyMem_Free(self->idx_sub);
   PyMem_Free(self->damp_ref);
+  PyMem_Free(self->sn);
+  PyMem_Free(self->wsoil);
   PyMem_Free(self->mob);
   PyMem_Free(self->mob_pre);
   PyMem_Free(self->mob_hist);
@@ -433,9 +447,22 @@ static int compute_core(Coupler* self) {
                                   self->state + i, self->r02 + 9 * i, &err);
     bad = i;
   }
+  if (self->wsoil) {
+    for (i = 0; i < n; i++) {
+      wtimSoil* ws = self->wsoil + i;
+      *ws = self->soils[self->soil_idx[i]];
+      if (ws->n1 != 0.0) {
+        ws->n += ws->n1 * fabs(self->sn[i]);
+        ws->n1 = 0.0;
+      }
+    }
+  }
   if (status == WTIM_OK)
-    status = wtim_forces_batch(n, self->soils, self->soil_idx, self->wheels, NULL, &self->opt,
-                               self->state, self->res, &bad, &err);
+    status = self->wsoil
+                 ? wtim_forces_batch(n, self->wsoil, NULL, self->wheels, NULL, &self->opt,
+                                     self->state, self->res, &bad, &err)
+                 : wtim_forces_batch(n, self->soils, self->soil_idx, self->wheels, NULL,
+                                     &self->opt, self->state, self->res, &bad, &err);
   if (status != WTIM_OK) {
     self->have_state = 0;
     PyErr_Format(PyExc_ValueError, "wheel %d: %s", bad, err.msg);
@@ -451,6 +478,22 @@ static int compute_core(Coupler* self) {
     }
   }
   self->have_state = 1;
+  /* the relaxed slip follows this step's kinematic slip over a travel (rim or centre,
+   * whichever is faster: the slip ratio's denominator) of sn_len wheel radii; signed, so that
+   * the slip's swings about its mean at creep speed (mm/s of chassis motion against a rim
+   * speed of 1 cm/s flip it between -1 and +1) do not add up to a steady |s| */
+  if (self->wsoil && self->sn_dt > 0.0) {
+    for (i = 0; i < n; i++) {
+      const wtimState* st = self->state + i;
+      const double r = self->wheels[i].r;
+      double u = fabs(st->w[1] * r), a;
+      if (fabs(st->v[0]) > u) u = fabs(st->v[0]);
+      if (!(self->res[i].flags & WTIM_FLAG_CONTACT)) continue;
+      a = self->sn_dt * u / (self->sn_len * r);
+      if (!(a < 1.0)) a = 1.0;
+      self->sn[i] += a * (self->res[i].slip - self->sn[i]);
+    }
+  }
   /* per wheel in contact: the x2 axis (drive()'s coupled step) and the planar state (no lateral
    * or yaw/roll motion, no side slope) for drive()'s estimate of the soil's slopes */
   for (i = 0; i < n; i++) {
@@ -1009,11 +1052,11 @@ static double soil_slope(Coupler* self, int wi, double dw) {
   double d;
   if (!self->have_state || !self->planar_ok[wi]) return 0.0;
   st = self->planar[wi];
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r0, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r0, NULL) !=
       WTIM_OK)
     return 0.0;
   st.w[1] += dw;
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r1, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r1, NULL) !=
       WTIM_OK)
     return 0.0;
   d = -(r1.torque[1] - r0.torque[1]) / dw;
@@ -1065,7 +1108,7 @@ static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
   dv0 = dt * (Fn + G) / m;
   dvs = fabs(dv0) > 1e-5 ? dv0 : (dv0 < 0.0 ? -1e-5 : 1e-5);
   st.v[2] += dvs;
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, o2, &st, &r1, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, o2, &st, &r1, NULL) !=
       WTIM_OK)
     return;
   a = (r1.force[2] - r0->force[2]) / dvs;
@@ -1125,17 +1168,17 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   dvs = fabs(dv0) > 1e-4 ? dv0 : (dv0 < 0.0 ? -1e-4 : 1e-4);
   dws = fabs(dw0) > 1e-4 * (1.0 + fabs(st.w[1])) ? dw0
                                                    : (dw0 < 0.0 ? -1e-4 : 1e-4) * (1.0 + fabs(st.w[1]));
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r0, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r0, NULL) !=
       WTIM_OK)
     return 0;
   normal_step(self, wi, dt, &o2, &r0);
   st.v[0] = vx + dvs;
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r1, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r1, NULL) !=
       WTIM_OK)
     return 0;
   st.v[0] = vx;
   st.w[1] = self->planar[wi].w[1] + dws;
-  if (wtim_forces(self->soils + self->soil_idx[wi], self->wheels + wi, &o2, &st, &r2, NULL) !=
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r2, NULL) !=
       WTIM_OK)
     return 0;
   a11 = (r1.force[0] - r0.force[0]) / dvs;
@@ -1407,31 +1450,31 @@ static void mobility_step(Coupler* self, const double* wspeed, const double* cmd
       const double fl = 1e-4 * (1.0 + fabs(st.w[1]));
       dws = fabs(dy0[2]) > fl ? dy0[2] : (dy0[2] < 0.0 ? -fl : fl);
     }
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r0, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r0, NULL) !=
         WTIM_OK)
       continue;
     st.v[0] += dvs;
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r1, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r1, NULL) !=
         WTIM_OK)
       continue;
     st.v[0] = self->planar[i].v[0];
     st.v[2] += dns;
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r3, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r3, NULL) !=
         WTIM_OK)
       continue;
     st.v[2] = self->planar[i].v[2];
     st.w[1] += dws;
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r2, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r2, NULL) !=
         WTIM_OK)
       continue;
     /* lateral: from the wheel's true lateral speed (the planar state has none) */
     st.w[1] = self->planar[i].w[1];
     st.v[1] = y[MOB_NC * i + 4];
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r4, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r4, NULL) !=
         WTIM_OK)
       continue;
     st.v[1] += dls;
-    if (wtim_forces(self->soils + self->soil_idx[i], self->wheels + i, &o2, &st, &r5, NULL) !=
+    if (wtim_forces(wheel_soil(self, i), self->wheels + i, &o2, &st, &r5, NULL) !=
         WTIM_OK)
       continue;
     q[8] = (r5.force[1] - r4.force[1]) / dls;
@@ -1678,6 +1721,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
   mode = (int)PyLong_AsLong(args[2]);
   dt = PyFloat_AsDouble(args[3]);
   if (PyErr_Occurred()) return NULL;
+  if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
   if (mode < 0 || mode > 2 || !(dt > 0.0)) {
     PyErr_Format(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
     return NULL;
@@ -1929,6 +1973,58 @@ soil_error:
 }
 
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
+PyDoc_STRVAR(set_slip_sinkage_doc,
+             "set_slip_sinkage(length)\n\n"
+             "Relax the slip of Ding's slip-sinkage exponent n = n0 + n1 |s|: with length > 0\n"
+             "[wheel radii] each wheel's s in the exponent is a state that follows the\n"
+             "kinematic s over a travel of length radii (rim or centre speed, the larger),\n"
+             "so a wheel at creep speed does not soften its soil within one step; 0 (the\n"
+             "default) uses the instantaneous |s| (the core's own law).");
+
+static PyObject* coupler_set_slip_sinkage(Coupler* self, PyObject* arg) {
+  const double L = PyFloat_AsDouble(arg);
+  if (PyErr_Occurred()) return NULL;
+  if (!(L >= 0.0 && L <= 1e3)) {
+    PyErr_Format(PyExc_ValueError, "slip-sinkage length = %g wheel radii is invalid: must be "
+                 "in [0, 1000]", L);
+    return NULL;
+  }
+  if (L == 0.0) {
+    PyMem_Free(self->sn);
+    PyMem_Free(self->wsoil);
+    self->sn = NULL;
+    self->wsoil = NULL;
+    self->sn_len = 0.0;
+    Py_RETURN_NONE;
+  }
+  if (!self->wsoil) {
+    self->sn = PyMem_Calloc((size_t)self->n, sizeof(double));
+    self->wsoil = PyMem_Calloc((size_t)self->n, sizeof(wtimSoil));
+    if (!self->sn || !self->wsoil) {
+      PyMem_Free(self->sn);
+      PyMem_Free(self->wsoil);
+      self->sn = NULL;
+      self->wsoil = NULL;
+      return PyErr_NoMemory();
+    }
+    {
+      int i;
+      for (i = 0; i < self->n; i++) self->wsoil[i] = self->soils[self->soil_idx[i]];
+    }
+  }
+  self->sn_len = L;
+  Py_RETURN_NONE;
+}
+
+static PyObject* coupler_slip_sinkage(Coupler* self, PyObject* unused) {
+  PyObject* out = PyList_New(self->n);
+  int i;
+  if (!out) return NULL;
+  for (i = 0; i < self->n; i++)
+    PyList_SET_ITEM(out, i, PyFloat_FromDouble(self->sn ? self->sn[i] : 0.0));
+  return out;
+}
+
 static PyMethodDef coupler_methods[] = {
     {"compute", (PyCFunction)(void (*)(void))coupler_compute, METH_FASTCALL, compute_doc},
     {"set_rigid", (PyCFunction)coupler_set_rigid, METH_VARARGS, set_rigid_doc},
@@ -1949,6 +2045,9 @@ static PyMethodDef coupler_methods[] = {
     {"set_belly", (PyCFunction)coupler_set_belly, METH_VARARGS, set_belly_doc},
     {"belly", (PyCFunction)(void (*)(void))coupler_belly, METH_FASTCALL, belly_doc},
     {"belly_near", (PyCFunction)(void (*)(void))coupler_belly_near, METH_FASTCALL, belly_near_doc},
+    {"set_slip_sinkage", (PyCFunction)coupler_set_slip_sinkage, METH_O, set_slip_sinkage_doc},
+    {"slip_sinkage", (PyCFunction)coupler_slip_sinkage, METH_NOARGS,
+     "slip_sinkage() -> list: each wheel's relaxed slip (0 when the relaxation is off)"},
     {NULL, NULL, 0, NULL}};
 
 static PyGetSetDef coupler_getset[] = {{"n", (getter)coupler_get_n, NULL, "number of wheels", NULL},
