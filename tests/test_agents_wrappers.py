@@ -76,7 +76,7 @@ def test_setpoint_mapping_and_the_default_controller():
     ref = _heuristic_episode(5)
     env = SetpointActionWrapper(make_env(ENV, SHORT))
     assert env.action_space.shape == (2,)
-    got = _wrapped_episode(env, np.array([a0, 1.0], dtype=np.float32), 5)
+    got = _wrapped_episode(env, np.array([a0, 1.0]), 5)  # float64: the exact set-points
     env.close()
     np.testing.assert_allclose(np.array(got), np.array(ref), rtol=0, atol=1e-9)
 

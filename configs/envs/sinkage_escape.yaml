@@ -21,11 +21,12 @@ dr_ranges:
   K: [0.7, 1.3]
 reward: {w_progress: 10.0, w_energy: 1.0, w_success: 10.0, w_tip: 10.0}
 soil_options: {}
+slip_sinkage_length: 1.0
 render_width: 320
 render_height: 240
 firm_soil: wong_lete_sand
 trap_soil: lunar_nominal
-trap_n1: 0.7
+trap_n1: 1.2
 trap_length: 5.0
 exit_margin: 1.0
 start_sinkage: 0.05

@@ -21,6 +21,7 @@ dr_ranges:
   K: [0.7, 1.3]
 reward: {w_progress: 1.0, w_energy: 1.0, w_success: 10.0, w_fail: 10.0}
 soil_options: {}
+slip_sinkage_length: 1.0
 render_width: 320
 render_height: 240
 soil: wong_lete_sand

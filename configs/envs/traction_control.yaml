@@ -21,6 +21,7 @@ dr_ranges:
   K: [0.7, 1.3]
 reward: {w_speed: 1.0, w_slip: 0.5, w_energy: 1.0, w_success: 5.0, w_tip: 10.0}
 soil_options: {}
+slip_sinkage_length: 1.0
 render_width: 320
 render_height: 240
 soils: [wong_lete_sand, wong_dry_sand, paper_table3_fjs1, lunar_nominal]

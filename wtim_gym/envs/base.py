@@ -102,7 +102,7 @@ class RoverEnv(gym.Env):
     dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive)
     reward                task-specific           reward weights (each term is in ``info``)
     soil_options          {}                      ModelOptions keyword arguments for the core
-    slip_sinkage_length   0.0                     [wheel radii] travel over which the slip in
+    slip_sinkage_length   1.0                     [wheel radii] travel over which the slip in
                                                   Ding's n = n0 + n1|s| follows the kinematic
                                                   slip (0: instantaneous; Simulation's doc)
     render_width/height   320 / 240               rgb_array frame size [px]
@@ -138,7 +138,7 @@ class RoverEnv(gym.Env):
             "dr_ranges": dict(DEFAULT_DR_RANGES),
             "reward": {},
             "soil_options": {},
-            "slip_sinkage_length": 0.0,
+            "slip_sinkage_length": 1.0,
             "render_width": 320,
             "render_height": 240,
         }

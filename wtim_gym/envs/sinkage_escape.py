@@ -81,7 +81,7 @@ class SinkageEscapeEnv(RoverEnv):
         cfg.update({
             "firm_soil": "wong_lete_sand",
             "trap_soil": "lunar_nominal",
-            "trap_n1": 0.7,
+            "trap_n1": 1.2,
             "trap_length": 5.0,
             "exit_margin": 1.0,
             "start_sinkage": 0.05,

@@ -122,14 +122,15 @@ class Simulation:
             n = n0 + n1 |s| [wheel radii]: each wheel's |s| there follows the kinematic slip
             over this much travel (rim or centre speed, the larger) instead of instantly, so
             that a wheel at creep speed, whose slip ratio swings with mm/s of chassis motion,
-            does not soften its soil by ~10x within one step; 0 (default) is instantaneous.
+            does not soften its soil by ~10x within one step (default 1 radius, about the
+            contact length); 0 is the core's instantaneous law.
     """
 
     def __init__(self, rover: str | RoverConfig = "husky", terrain: Terrain | None = None, *,
                  options: ModelOptions | None = None, dt: float = 1.0 / 400.0,
                  control: str = "speed", start: Sequence[float] = (0.0, 0.0, 0.0),
                  gui: bool = False, belly: bool = True, gravity: float = GRAVITY,
-                 damping_ratio: float = 1.0, slip_sinkage_length: float = 0.0) -> None:
+                 damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
         if control not in CONTROL_MODES:
