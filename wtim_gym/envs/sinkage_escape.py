@@ -52,13 +52,14 @@ class SinkageEscapeEnv(RoverEnv):
 
     **Task config keys** (besides :class:`~wtim_gym.envs.base.RoverEnv`'s):
     ``firm_soil`` (``"wong_lete_sand"``), ``trap_soil`` (``"lunar_nominal"``: loose regolith,
-    static Husky sinkage 28 mm), ``trap_n1`` (0.7, Ding's slip-sinkage coefficient n = n0 +
-    n1·|s| given to the trap soil: Husky steady sinkage 46 mm at s = 0.3, 70 mm (2.5× the
-    static 28 mm) at s = 0.6, 114 mm at s = 0.99 — deeper than the belly; drawbar pull / weight
-    0.13 at s = 0.3, peak 0.14 near s = 0.5 and −0.03 at s = 0.99, so a wheel at full spin
-    cannot pull. Ding et al. measured 3–7× at s = 0.6, which would need n1 ≥ 0.9; n1 ≤ 0.6
-    keeps DP(s = 1) > 0 and full throttle simply accelerates out in < 1 s, so 0.7 is the
-    smallest value that makes the task a trap), ``trap_length`` (5.0 m; the
+    static Husky sinkage 28 mm), ``trap_n1`` (1.2, Ding's slip-sinkage coefficient n = n0 +
+    n1·|s| given to the trap soil, with the slip in it relaxed over ``slip_sinkage_length`` = 1
+    wheel radius of travel: Husky steady sinkage 2.2× the static 28 mm at s = 0.3, 3.9× at
+    s = 0.6 — inside Ding et al.'s measured 3–7× — and at s = 0.9 the wheel cannot carry its
+    load above hf = r; drawbar pull / weight +0.11 at s = 0.3, 0.01 at s = 0.6, so a wheel at
+    full spin digs in and cannot pull. With 0.7 (2.5× at s = 0.6) full throttle accelerated out
+    once the slip was relaxed; the trap held it only through the instantaneous law's one-step
+    collapse of the soil at spin-up, docs/environments.md), ``trap_length`` (5.0 m; the
     rover starts in its middle, so 2.5 m of trap + ``exit_margin`` to the goal),
     ``exit_margin`` (1.0 m), ``start_sinkage`` (0.05 r: the extra depth of the start hole and
     rut below the surface, randomised ±``start_sinkage_jitter`` = 0.03 r per wheel),
@@ -69,10 +70,11 @@ class SinkageEscapeEnv(RoverEnv):
     ``settle_time`` (1.0 s, wheels braked, on the trap soil with n1 = 0; the start holes are
     restored afterwards, so the rover starts at its static sinkage in the designed geometry).
 
-    **Calibration** (``docs/environments.md``, commit cbb2db5 physics, Husky, seeds 0..11):
-    full throttle spins the wheels (mean slip 0.99), the sinkage reaches 0.11–0.13 m, the rover
-    bellies out and makes ≈ 0.5 m in 60 s (0 % success); the slip-regulated controller of
-    ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in 11 of 12 episodes.
+    **Calibration** (``docs/environments.md``, commit 0c14794, Husky, 20 Hz, seeds 0..23):
+    full throttle spins the wheels (mean slip 0.98), the sinkage reaches 0.13 m, the rover
+    bellies out and makes 0.46 m in 30 s (0 % success); the slip-regulated controller of
+    ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in 23 of 24 episodes
+    (24.9 s, 397 J/m).
     """
 
     @classmethod
