@@ -173,6 +173,12 @@ def test_invalid_config_values_raise(env_id):
             _make(env_id, **kwargs)
 
 
+@pytest.mark.parametrize("value", [-1.0, math.nan, math.inf, 2e3, "1"])
+def test_invalid_slip_sinkage_length_raises_naming_it(value):
+    with pytest.raises(ValueError, match="slip_sinkage_length"):
+        _make("wtim_gym/SinkageEscape-v0", slip_sinkage_length=value)
+
+
 @pytest.mark.parametrize("value", [0.0, -9.81, math.nan, math.inf, 150.0, "9.81"])
 def test_invalid_gravity_raises_naming_it(value):
     with pytest.raises(ValueError, match="gravity"):

@@ -133,6 +133,10 @@ class Simulation:
                  damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
+        L = slip_sinkage_length
+        if not (isinstance(L, int | float) and math.isfinite(L) and 0.0 <= L <= 1e3):
+            raise ValueError(f"slip_sinkage_length = {L!r} wheel radii is invalid: must be in "
+                             "[0, 1000] (0: the instantaneous law)")
         if control not in CONTROL_MODES:
             raise ValueError(f"control = {control!r} is invalid: must be one of {CONTROL_MODES}")
         if not (math.isfinite(damping_ratio) and 0.0 <= damping_ratio <= 10.0):
