@@ -48,7 +48,8 @@ class SinkageEscapeEnv(RoverEnv):
     * ``tip``: ``−w_tip`` when the rover tips over (roll or pitch beyond ``tip_angle``).
 
     **Termination**: success, tipped over, or the physics diverged (reported as a tip).
-    **Truncation**: ``max_episode_steps = 600`` (30 s at the default 20 Hz) in the registration.
+    **Truncation**: ``max_episode_steps = 1200`` (60 s at the default 20 Hz) in the registration
+    (30 s until the trap was recalibrated: the slip controller now needs 22–28 s).
 
     **Task config keys** (besides :class:`~wtim_gym.envs.base.RoverEnv`'s):
     ``firm_soil`` (``"wong_lete_sand"``), ``trap_soil`` (``"lunar_nominal"``: loose regolith,
