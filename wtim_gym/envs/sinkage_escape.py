@@ -75,7 +75,8 @@ class SinkageEscapeEnv(RoverEnv):
     full throttle spins the wheels (mean slip 0.98), the sinkage reaches 0.13 m, the rover
     bellies out and makes 0.46 m in 30 s (0 % success); the slip-regulated controller of
     ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in 23 of 24 episodes
-    (24.9 s, 397 J/m).
+    (24.9 s, 397 J/m). These are figures at ``physics_dt`` = 5 ms: where the chassis drags on
+    the soil they depend on the step (44.8 s at 2.5 ms; the belly contact is explicit).
     """
 
     @classmethod
