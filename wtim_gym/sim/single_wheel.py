@@ -97,6 +97,10 @@ class RigResult:
 class SingleWheelRig:
     """One wheel on a carriage at fixed slip and slip angle, soil forces from the C coupler.
 
+    The slip in Ding's slip-sinkage exponent is the instantaneous one (the coupler's default,
+    unlike ``Simulation``'s relaxed slip): at the rig's fixed slip both give the same steady
+    state, which is what the rig measures.
+
     Args:
         soil, wheel: the WTIM parameters (Wheel.radius is the shear radius r).
         load: vertical load W on the wheel [N] (carried by the carriage + wheel masses).
