@@ -53,8 +53,9 @@ typedef struct {
   double* damp_ref;                   /* (n,) sinkage at which it is fully on [m] */
   double gravity;                     /* magnitude of gravity [m/s^2]: the implicit steps'
                                          first estimate of the other forces and their bound  */
-  /* slip-sinkage relaxation (set_slip_sinkage): the |slip| in Ding's exponent n = n0 + n1 |s|
-   * is a per-wheel state that follows the kinematic |s| over a travel of sn_len wheel radii */
+  /* slip-sinkage relaxation (set_slip_sinkage): the s in Ding's exponent n = n0 + n1 |s| is a
+   * per-wheel state that follows the (signed) kinematic slip over a travel of sn_len wheel
+   * radii; updated once per compute()/compute_rigid(), i.e. once per physics step */
   double sn_len;                      /* relaxation length [wheel radii]; 0: instantaneous   */
   double sn_dt;                       /* the last drive()'s dt [s] (0 before the first)      */
   double* sn;                         /* (n,) the relaxed (signed) slip of each wheel        */
