@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["MOTOR_FIELDS", "Snapshot", "WheelReadout", "read_snapshot"]
+__all__ = ["MOTOR_FIELDS", "Snapshot", "WheelReadout", "motor_readout", "read_snapshot"]
 
 #: Columns of ``Coupler.motor_state`` (and :attr:`Snapshot.motor`): integrator [V], wheel
 #: torque [N m], current [A], voltage [V], power V·I [W], motor speed [rad/s], saturated (0/1),
@@ -93,9 +93,14 @@ class Snapshot(NamedTuple):
     def motor_readout(self) -> dict[str, np.ndarray]:
         """Per driven wheel: torque [N m], current [A], voltage [V], power [W], motor speed
         [rad/s], saturated (bool): views of :attr:`motor`."""
-        ms = self.motor
-        return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
-                "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
+        return motor_readout(self.motor)
+
+
+def motor_readout(ms: np.ndarray) -> dict[str, np.ndarray]:
+    """The named per-motor quantities of a ``Coupler.motor_state`` array (n, 9): torque [N m],
+    current [A], voltage [V], power [W], motor speed [rad/s] (views), saturated (bool)."""
+    return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
+            "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
 
 
 def body_frame(m: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, float, float]:

@@ -40,7 +40,7 @@ from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
-from wtim_gym.sim.readout import Snapshot, WheelReadout, read_snapshot
+from wtim_gym.sim.readout import Snapshot, WheelReadout, motor_readout, read_snapshot
 from wtim_gym.sim.rover_assets import (
     LoadedRover,
     add_reflected_inertia,
@@ -652,10 +652,9 @@ class Simulation:
         voltage [V], power [W], motor speed [rad/s], saturated (bool)."""
         if self._memo_on:  # every caller in the block gets views of the same fresh array
             return self.snapshot().motor_readout()
-        ms = np.empty_like(self._motor_state)
+        ms = np.empty_like(self._motor_state)  # fresh: the entries are views of it
         self._coupler.motor_state(ms)
-        return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
-                "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
+        return motor_readout(ms)
 
     def wheels_readout(self) -> WheelReadout:
         """Soil quantities per wheel from the last physics step."""
