@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wtim_gym.sim.simulation import SimulationError
+from wtim_gym.sim.simulation import SimulationError, check_gravity, check_slip_sinkage_length
 from wtim_gym.terramechanics import ModelOptions, Soil
 
 __all__ = ["RoverEnv", "merge_config", "load_env_config"]
@@ -196,14 +196,8 @@ class RoverEnv(gym.Env):
             raise ValueError(f"control_rate = {c['control_rate']!r} Hz: must be in [1, 100]")
         if not (isinstance(c["physics_dt"], int | float) and 1e-4 <= c["physics_dt"] <= 0.02):
             raise ValueError(f"physics_dt = {c['physics_dt']!r} s: must be in [1e-4, 0.02]")
-        L = c["slip_sinkage_length"]
-        if not (isinstance(L, int | float) and math.isfinite(L) and 0.0 <= L <= 1e3):
-            raise ValueError(f"slip_sinkage_length = {L!r} wheel radii: must be in [0, 1000] "
-                             "(0: the instantaneous law)")
-        g = c["gravity"]
-        if not (isinstance(g, int | float) and math.isfinite(g) and 0.0 < g < 100.0):
-            raise ValueError(f"gravity = {g!r} m/s^2: must be in (0, 100) (Earth 9.80665, "
-                             "Mars 3.721, Moon 1.62)")
+        check_slip_sinkage_length(c["slip_sinkage_length"])
+        check_gravity(c["gravity"])
         if c["physics_dt"] * c["control_rate"] > 1.0:
             raise ValueError("physics_dt must not exceed the control period 1/control_rate")
         for k, (lo, hi) in c["dr_ranges"].items():

@@ -71,6 +71,23 @@ MASS_REFRESH = 0.05
 SOIL_DT_LIMIT = 0.005
 
 
+def check_gravity(gravity: float) -> None:
+    """Raise ValueError unless ``gravity`` is a number in (0, 100) m/s² (Simulation and the
+    environments' config share this check)."""
+    if not (isinstance(gravity, int | float) and math.isfinite(gravity)
+            and 0.0 < gravity < 100.0):
+        raise ValueError(f"gravity = {gravity!r} m/s^2 is invalid: must be in (0, 100) "
+                         "(Earth 9.80665, Mars 3.721, Moon 1.62)")
+
+
+def check_slip_sinkage_length(length: float) -> None:
+    """Raise ValueError unless ``length`` is a number in [0, 1000] wheel radii."""
+    if not (isinstance(length, int | float) and math.isfinite(length)
+            and 0.0 <= length <= 1e3):
+        raise ValueError(f"slip_sinkage_length = {length!r} wheel radii is invalid: must be in "
+                         "[0, 1000] (0: the instantaneous law)")
+
+
 class SimulationError(RuntimeError):
     """The physics diverged (non-finite state); the simulation must be reset."""
 
@@ -135,16 +152,12 @@ class Simulation:
                  damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
-        L = slip_sinkage_length
-        if not (isinstance(L, int | float) and math.isfinite(L) and 0.0 <= L <= 1e3):
-            raise ValueError(f"slip_sinkage_length = {L!r} wheel radii is invalid: must be in "
-                             "[0, 1000] (0: the instantaneous law)")
+        check_slip_sinkage_length(slip_sinkage_length)
         if control not in CONTROL_MODES:
             raise ValueError(f"control = {control!r} is invalid: must be one of {CONTROL_MODES}")
         if not (math.isfinite(damping_ratio) and 0.0 <= damping_ratio <= 10.0):
             raise ValueError(f"damping_ratio = {damping_ratio!r} is invalid: must be in [0, 10]")
-        if not (math.isfinite(gravity) and 0.0 < gravity < 100.0):
-            raise ValueError(f"gravity = {gravity!r} m/s^2 is invalid: must be in (0, 100)")
+        check_gravity(gravity)
         self.cfg: RoverConfig = (rover if isinstance(rover, RoverConfig)
                                  else load_rover_config(rover))
         self.terrain = (terrain if terrain is not None
