@@ -21,10 +21,24 @@
 #include <numpy/arrayobject.h>
 
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <string.h>
 
 #include "wtim.h"
+
+/* Raise `type` with a printf-formatted message: PyErr_Format knows no %g (it printed "%g" and
+ * misread the arguments after it), so messages with floats are formatted here.  Returns NULL. */
+static PyObject* format_error(PyObject* type, const char* fmt, ...) {
+  char msg[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  PyErr_SetString(type, msg);
+  return NULL;
+}
 
 #define CHUNK 64           /* wheels per inner batch call (stack buffers, no malloc)       */
 #define GIL_RELEASE_N 32   /* release the GIL for batches at least this large               */
@@ -411,7 +425,7 @@ static PyObject* py_grouser_ratio(PyObject* self, PyObject* const* args, Py_ssiz
   }
   double mu = wtim_grouser_ratio((int)n, t, r);
   if (!(mu >= 0.0)) {
-    PyErr_Format(PyExc_ValueError,
+    format_error(PyExc_ValueError,
                  "grouser_ratio: invalid input (n_grousers = %ld >= 0, thickness = %g >= 0 and "
                  "finite, tip_radius = %g > 0 and finite required)",
                  n, t, r);
@@ -961,7 +975,7 @@ static PyObject* py_grid_query(PyObject* self, PyObject* const* args, Py_ssize_t
     npy_bool* oo = (npy_bool*)PyArray_DATA((PyArrayObject*)O);
     for (npy_intp i = 0; i < n; ++i) {
       if (!isfinite(x[i]) || !isfinite(y[i])) {
-        PyErr_Format(PyExc_ValueError, "point %zd: x = %g, y = %g must be finite",
+        format_error(PyExc_ValueError, "point %zd: x = %g, y = %g must be finite",
                      (Py_ssize_t)i, x[i], y[i]);
         goto done;
       }

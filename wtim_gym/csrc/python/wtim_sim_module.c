@@ -11,9 +11,24 @@
 #define NPY_NO_DEPRECATED_API NPY_1_20_API_VERSION
 #include <numpy/arrayobject.h>
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "wtim.h"
+
+/* Raise `type` with a printf-formatted message: PyErr_Format knows no %g (it printed "%g" and
+ * misread the arguments after it), so messages with floats are formatted here.  Returns NULL. */
+static PyObject* format_error(PyObject* type, const char* fmt, ...) {
+  char msg[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(msg, sizeof msg, fmt, ap);
+  va_end(ap);
+  PyErr_SetString(type, msg);
+  return NULL;
+}
+
 
 /* rates per wheel in the articulated suspension's coupled step (mobility_step): travel along
  * x2, speed along the normal, spin about the axle, joint speed, lateral speed along y2 */
@@ -169,7 +184,7 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
                                    &y0, &dx, &dy, &smap, &self->gravity))
     return -1;
   if (!(self->gravity > 0.0 && self->gravity < 100.0)) {
-    PyErr_Format(PyExc_ValueError, "gravity = %g m/s^2 is invalid: must be in (0, 100)",
+    format_error(PyExc_ValueError, "gravity = %g m/s^2 is invalid: must be in (0, 100)",
                  self->gravity);
     return -1;
   }
@@ -228,7 +243,7 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   }
   if (!(dx > 0.0) || !(dy > 0.0) || !isfinite(x0) || !isfinite(y0) || !isfinite(dx) ||
       !isfinite(dy)) {
-    PyErr_Format(PyExc_ValueError, "spacing (%g, %g) must be > 0 and origin finite", dx, dy);
+    format_error(PyExc_ValueError, "spacing (%g, %g) must be > 0 and origin finite", dx, dy);
     return -1;
   }
   Py_INCREF(hs);
@@ -572,7 +587,7 @@ static PyObject* coupler_set_rigid(Coupler* self, PyObject* args) {
     const double an = sqrt(ai[0] * ai[0] + ai[1] * ai[1] + ai[2] * ai[2]);
     if (!(fabs(an - 1.0) < 1e-6) || ji < 0 || ji >= n || !isfinite(oi[0]) || !isfinite(oi[1]) ||
         !isfinite(oi[2])) {
-      PyErr_Format(PyExc_ValueError, "set_rigid: wheel %d needs a finite offset, a unit axle "
+      format_error(PyExc_ValueError, "set_rigid: wheel %d needs a finite offset, a unit axle "
                    "(norm %g) and a joint index in [0, %d) (got %ld)", i, an, n, ji);
       goto fail;
     }
@@ -683,7 +698,7 @@ static PyObject* coupler_set_damping(Coupler* self, PyObject* args) {
     if (!(c >= 0.0 && c < 1e9) || !(r > 0.0 && r < 10.0)) {
       Py_DECREF(C);
       Py_DECREF(R);
-      PyErr_Format(PyExc_ValueError,
+      format_error(PyExc_ValueError,
                    "wheel %d: damping %g must be in [0, 1e9) N s/m and reference sinkage %g in "
                    "(0, 10) m",
                    i, c, r);
@@ -717,7 +732,7 @@ static PyObject* coupler_set_translation(Coupler* self, PyObject* arg) {
     const double m = ((double*)PyArray_DATA(M))[i];
     if (!(m >= 0.0 && m < 1e7)) {
       Py_DECREF(M);
-      PyErr_Format(PyExc_ValueError, "wheel %d: mass share %g must be in [0, 1e7) kg", i, m);
+      format_error(PyExc_ValueError, "wheel %d: mass share %g must be in [0, 1e7) kg", i, m);
       return NULL;
     }
   }
@@ -855,7 +870,7 @@ static PyObject* coupler_set_belly(Coupler* self, PyObject* args) {
   int k;
   if (!PyArg_ParseTuple(args, "OOdd", &pts, &areas, &width, &damping)) return NULL;
   if (!(width > 0.0) || !(damping >= 0.0) || !isfinite(width) || !isfinite(damping)) {
-    PyErr_Format(PyExc_ValueError, "belly width %g must be > 0 m and damping %g >= 0 Pa s/m",
+    format_error(PyExc_ValueError, "belly width %g must be > 0 m and damping %g >= 0 Pa s/m",
                  width, damping);
     return NULL;
   }
@@ -1005,7 +1020,7 @@ static PyObject* coupler_set_motors(Coupler* self, PyObject* arg) {
   for (k = 0; k < self->nm; k++) {
     const double* P = self->mp + MP_COUNT * k;
     if (!(P[MP_J] >= 0.0) || !(P[MP_WHEEL] >= 0.0 && P[MP_WHEEL] < self->n)) {
-      PyErr_Format(PyExc_ValueError, "motor %d: inertia %g must be >= 0 and wheel index %g in "
+      format_error(PyExc_ValueError, "motor %d: inertia %g must be >= 0 and wheel index %g in "
                    "[0, %d)", k, P[MP_J], P[MP_WHEEL], self->n);
       PyMem_Free(self->mp);
       self->mp = NULL;
@@ -1264,7 +1279,7 @@ static PyObject* coupler_set_mobility(Coupler* self, PyObject* arg) {
     const double x = ((const double*)PyArray_DATA(W))[k];
     if (!isfinite(x) || (k % (m + 1) == 0 && !(x > 0.0))) {
       Py_DECREF(W);
-      PyErr_Format(PyExc_ValueError, "mobility: entry (%d, %d) = %g must be finite (and > 0 on "
+      format_error(PyExc_ValueError, "mobility: entry (%d, %d) = %g must be finite (and > 0 on "
                    "the diagonal)", k / m, k % m, x);
       return NULL;
     }
@@ -1724,7 +1739,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
   if (PyErr_Occurred()) return NULL;
   if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
   if (mode < 0 || mode > 2 || !(dt > 0.0)) {
-    PyErr_Format(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
+    format_error(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
     return NULL;
   }
   f = PySequence_Fast(args[0], "joint_states must be a sequence");
@@ -1763,7 +1778,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     const double c = ((const double*)PyArray_DATA(cmd))[k];
     if (joint_speed(PySequence_Fast_GET_ITEM(f, k), &w) < 0) goto fail;
     if (!isfinite(w) || !isfinite(c)) {
-      PyErr_Format(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
+      format_error(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
                    w, c);
       goto fail;
     }
@@ -1986,7 +2001,7 @@ static PyObject* coupler_set_slip_sinkage(Coupler* self, PyObject* arg) {
   const double L = PyFloat_AsDouble(arg);
   if (PyErr_Occurred()) return NULL;
   if (!(L >= 0.0 && L <= 1e3)) {
-    PyErr_Format(PyExc_ValueError, "slip-sinkage length = %g wheel radii is invalid: must be "
+    format_error(PyExc_ValueError, "slip-sinkage length = %g wheel radii is invalid: must be "
                  "in [0, 1000]", L);
     return NULL;
   }
