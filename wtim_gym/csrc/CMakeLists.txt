@@ -21,6 +21,7 @@ set(WTIM_SOURCES
   src/wtim_steady.c
   src/wtim_world.c
   src/wtim_terrain.c
+  src/wtim_plate.c
 )
 
 function(wtim_configure target)

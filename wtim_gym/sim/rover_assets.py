@@ -34,6 +34,7 @@ __all__ = [
     "add_differential",
     "add_reflected_inertia",
     "add_rotor_gears",
+    "composite_inertia",
     "constrained_basis",
     "joint_maps",
     "load_rover",
@@ -99,6 +100,43 @@ def total_mass(p, body: int, physics_client_id: int | None = None) -> float:
     kw = _kw(physics_client_id)
     return sum(p.getDynamicsInfo(body, j, **kw)[0]
                for j in range(-1, p.getNumJoints(body, **kw)))
+
+
+def composite_inertia(p, body: int, physics_client_id: int | None = None) -> np.ndarray:
+    """The whole body's spatial inertia (6, 6) as one rigid body in its present configuration,
+    about the base's centre of mass and in the base's inertial frame.
+
+    Blocks ``[[m I, -m [c]x], [m [c]x, I_o]]``: m the total mass [kg], c the centre of mass of
+    all links from the base's [m], I_o the rotational inertia about the base's centre of mass
+    [kg m^2] (each link's inertia tensor from its inertial frame, moved by the parallel-axis
+    theorem), ``[c]x`` the cross-product matrix. This is the mass matrix of the twist (velocity of
+    the base's centre of mass, angular velocity) with the joints locked.
+    """
+    kw = _kw(physics_client_id)
+    bpos, born = p.getBasePositionAndOrientation(body, **kw)
+    Rb = np.array(p.getMatrixFromQuaternion(born)).reshape(3, 3)
+    frames = [(np.asarray(bpos, dtype=float), Rb)]
+    links = list(range(p.getNumJoints(body, **kw)))
+    for st in p.getLinkStates(body, links, computeForwardKinematics=1, **kw) if links else ():
+        frames.append((np.asarray(st[0], dtype=float),
+                       np.array(p.getMatrixFromQuaternion(st[1])).reshape(3, 3)))
+    m_tot, first, rot = 0.0, np.zeros(3), np.zeros((3, 3))
+    for link, (pos, R) in zip([-1, *links], frames, strict=True):
+        info = p.getDynamicsInfo(body, link, **kw)
+        m = float(info[0])
+        r = Rb.T @ (pos - frames[0][0])          # the link's COM from the base's, base frame
+        Rl = Rb.T @ R                            # its inertial frame in the base frame
+        rot += Rl @ np.diag(info[2]) @ Rl.T + m * (r @ r * np.eye(3) - np.outer(r, r))
+        m_tot += m
+        first += m * r
+    c = first / m_tot
+    cx = np.array([[0.0, -c[2], c[1]], [c[2], 0.0, -c[0]], [-c[1], c[0], 0.0]])
+    out = np.zeros((6, 6))
+    out[:3, :3] = m_tot * np.eye(3)
+    out[:3, 3:] = -m_tot * cx
+    out[3:, :3] = m_tot * cx
+    out[3:, 3:] = rot
+    return out
 
 
 def release_joint_motors(p, body: int, joints, physics_client_id: int | None = None) -> None:

@@ -44,6 +44,7 @@ from wtim_gym.sim.readout import Snapshot, WheelReadout, motor_readout, read_sna
 from wtim_gym.sim.rover_assets import (
     LoadedRover,
     add_reflected_inertia,
+    composite_inertia,
     constrained_basis,
     load_rover,
     set_steering,
@@ -338,7 +339,17 @@ class Simulation:
         area = 4.0 * half[0] * half[1]
         k_lin = max(soil.kc / width + soil.kphi, 1e3) * area
         damping = 2.0 * math.sqrt(k_lin * self.cfg.mass) / area
-        self._coupler.set_belly(pts, areas, width, damping)
+        # the soil's shear under the belly is a state (an elastic-plastic spring of stiffness
+        # (c + p tan phi) A / K), stepped implicitly with the whole rover as one rigid body
+        # (wtim_plate_forces_implicit). The stateless friction regularised below 1 cm/s let a
+        # high-centred rover creep out at 1 cm/s x push / bound, and held constant over a step
+        # it was a damper that rang a sunken Husky at 5 ms: the trap's escape time depended on
+        # both. Shear damper: critical for the rover on that spring with its whole weight on it.
+        weight = self.cfg.mass * self.gravity
+        k_shear = (soil.c * area + weight * math.tan(soil.phi)) / max(soil.K, 1e-4)
+        shear_time = 2.0 * math.sqrt(self.cfg.mass / max(k_shear, 1e-9))
+        inertia = composite_inertia(p, body, physics_client_id=cid)
+        self._coupler.set_belly(pts, areas, width, damping, inertia, min(shear_time, 10.0))
 
     def _setup_motors(self) -> None:
         """The motor model runs in C (Coupler.drive) with MotorBank's validated parameters."""
@@ -570,7 +581,7 @@ class Simulation:
         base_pos, base_orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
         if self.belly_enabled and coupler.belly_near(base_pos, base_orn):
             lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
-            bpts, bforces = coupler.belly(base_pos, base_orn, lin, ang)
+            bpts, bforces = coupler.belly(base_pos, base_orn, lin, ang, True, self.dt)
             for pt, f in zip(bpts, bforces, strict=True):
                 apply_f(body, -1, f, pt, wf, physicsClientId=cid)
         js = p.getJointStates(body, self._driven, physicsClientId=cid)

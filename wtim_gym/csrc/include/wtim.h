@@ -303,13 +303,49 @@ wtimStatus wtim_grid_deform_parts(const wtimGrid* grid, double* h, const double*
  * pos[3i..] moving at vel[3i..] (Sigma0) stands for a patch of area[i] m^2 of a plate of width
  * plate_width (m).  Where a point is below the surface by z (along the local normal) the soil
  * pushes with Bekker's plate pressure p = (kc/b + kphi) z^n plus damping, capped so the soil never
- * pulls, and resists sliding with at most (c + p tan phi) area (regularised below 1 cm/s).  Adds
- * nothing for points above the surface.  Writes world-frame forces force[3i..]; returns the number
+ * pulls, and resists sliding with at most (c + p tan phi) area (regularised below 1 cm/s:
+ * stateless, so a body pushed below that bound creeps at 1 cm/s times push / bound; see
+ * wtim_plate_forces_implicit for a shear that holds).  Adds nothing for points above the surface.  Writes world-frame forces force[3i..]; returns the number
  * of points in contact, or -1 for invalid input (NULL pointers, n < 0, a malformed grid, width
  * <= 0, damping < 0, or a soil with kc/b + kphi <= 0 or n <= 0). */
 int wtim_plate_forces(int n, const wtimGrid* grid, const wtimSoil* soil, double plate_width,
                       double damping, const double* pos, const double* vel, const double* area,
                       double* force);
+
+/* Doubles of work per sample point that wtim_plate_forces_implicit needs. */
+#define WTIM_PLATE_WORK 14
+
+/* The plate of wtim_plate_forces with the soil's shear as a state, stepped implicitly with the
+ * rigid body that carries it (a chassis belly).  Per point the same pressure, and a shear that
+ * holds as well as slides: the soil's tangential shear displacement j (shear[3i..], m, Sigma0, in
+ * the tangent plane; in/out, zero to start; kept while the point is out of contact, fading over
+ * K of its travel, since the force is j's share of the pressure) loads an elastic-perfectly-plastic
+ * spring, Janosi-Hanamoto's tau = tau_max (1 - exp(-j/K)) by its initial slope, with a
+ * Kelvin-Voigt damper of relaxation time shear_time (s):
+ *     F_t = -k_t (j' + shear_time u_t),  j' = j + dt u_t,  k_t = (c + p tan phi) A / K,
+ * capped at |F_t| <= (c + p tan phi) A (sliding: j' stays at the yield).  A body pushed below
+ * that bound therefore stops (no creep, unlike a friction regularised in velocity), above it
+ * slides.  Held constant over a step the pressure is a spring of slope n k z^(n-1) A that rings
+ * a light body, so each point's force is the one at the end of the step, linearised (backward
+ * Euler): depth z - dt u.N and velocity u = B_i (V + dV) from the body's twist, with
+ *     (M - dt sum_i B_i^T D_i B_i) dV = dt (wrench + sum_i B_i^T F_i),
+ * M the body's spatial inertia, D_i = dF_i/du_i, B_i dV = dv + dw x r_i; then the soil's laws at
+ * u: no point pulls (F.N >= 0), none shears beyond (c + p tan phi) A, and the shear advances.
+ * Points and velocities as wtim_plate_forces (world frame, Sigma0); origin[3] the body's
+ * reference point (m, Sigma0) about which inertia[36] (row-major 6 x 6: [[m I, -m [c]x],
+ * [m [c]x, I_o]], kg and kg m^2, Sigma0, c the centre of mass from origin) and wrench[6] (the
+ * other forces on the body: force N, then torque about origin N m, Sigma0) are given; the twist
+ * is (velocity of origin, angular velocity).  work: n * WTIM_PLATE_WORK doubles.  Forces that
+ * act on the body but are missing from wrench (joints, other contacts) only make the step less
+ * implicit.  Returns the number of points in contact, or -1 for invalid input (as
+ * wtim_plate_forces, or a NULL or non-finite origin, inertia, wrench, shear or work, dt not > 0,
+ * or shear_time < 0). */
+int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil,
+                               double plate_width, double damping, double shear_time,
+                               const double* pos, const double* vel, const double* area,
+                               const double origin[3], const double inertia[36],
+                               const double wrench[6], double dt, double* shear, double* work,
+                               double* force);
 
 const char* wtim_version(void);
 

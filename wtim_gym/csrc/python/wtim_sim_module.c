@@ -29,7 +29,6 @@ static PyObject* format_error(PyObject* type, const char* fmt, ...) {
   return NULL;
 }
 
-
 /* rates per wheel in the articulated suspension's coupled step (mobility_step): travel along
  * x2, speed along the normal, spin about the axle, joint speed, lateral speed along y2 */
 #define MOB_NC 5
@@ -91,7 +90,16 @@ typedef struct {
   double* belly_local;                /* (nb, 3) points in the base frame */
   double* belly_area;                 /* (nb,) */
   double* belly_buf;                  /* pos, vel, force: 9 nb */
+  double* belly_work;                 /* (nb, WTIM_PLATE_WORK) the implicit step's work       */
+  double* belly_shear;                /* (nb, 3) the soil's shear displacement under each
+                                         point [m], world frame (the implicit step's state)  */
   double belly_width, belly_damping;
+  double belly_shear_time;            /* relaxation time of the soil's shear damper [s]       */
+  int belly_implicit;                 /* belly_inertia is set: belly(..., dt) steps implicitly */
+  double belly_inertia[36];           /* spatial inertia of the rover about the base's COM, in
+                                         the base's inertial frame [[m I, -m[c]x], [m[c]x, I]] */
+  double belly_com[3];                /* the rover's centre of mass from the base's COM [m],
+                                         base frame (gravity's lever arm)                    */
   int belly_fresh;                    /* belly_buf's forces are this step's (belly() since the
                                          last compute()): drive()'s lumped mode adds them   */
   /* motors (one per driven wheel), the model of wtim_gym.sim.motor.MotorBank in C */
@@ -146,6 +154,8 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->belly_local);
   PyMem_Free(self->belly_area);
   PyMem_Free(self->belly_buf);
+  PyMem_Free(self->belly_work);
+  PyMem_Free(self->belly_shear);
   PyMem_Free(self->mp);
   PyMem_Free(self->ms);
   Py_TYPE(self)->tp_free((PyObject*)self);
@@ -858,21 +868,57 @@ static PyObject* coupler_results(Coupler* self, PyObject* arg) {
 }
 
 PyDoc_STRVAR(set_belly_doc,
-             "set_belly(points, areas, width, damping)\n\n"
+             "set_belly(points, areas, width, damping[, inertia, shear_time])\n\n"
              "Sample points of the chassis belly in the base's inertial frame (k, 3) [m], the\n"
              "area each stands for (k,) [m^2], the plate width for Bekker's kc/b [m] and a\n"
-             "penetration damping [Pa s/m].");
+             "penetration damping [Pa s/m].  inertia: the whole rover's spatial inertia (6, 6)\n"
+             "about the base's centre of mass, in the base's inertial frame, [[m I, -m [c]x],\n"
+             "[m [c]x, I_o]] [kg, kg m, kg m^2] (c: the rover's centre of mass from the base's);\n"
+             "with it belly(..., dt) and rigid_step step the belly implicitly with the rover,\n"
+             "its soil shear a state with a damper of relaxation time shear_time [s] (default\n"
+             "0; wtim_plate_forces_implicit); None (the default) keeps it explicit and\n"
+             "stateless.  Clears the shear state.");
 
 static PyObject* coupler_set_belly(Coupler* self, PyObject* args) {
-  PyObject *pts, *areas;
-  double width, damping;
+  PyObject *pts, *areas, *inertia = Py_None;
+  double width, damping, M[36], shear_time = 0.0;
   PyArrayObject *P = NULL, *A = NULL;
-  int k;
-  if (!PyArg_ParseTuple(args, "OOdd", &pts, &areas, &width, &damping)) return NULL;
+  int k, j;
+  if (!PyArg_ParseTuple(args, "OOdd|Od", &pts, &areas, &width, &damping, &inertia, &shear_time))
+    return NULL;
   if (!(width > 0.0) || !(damping >= 0.0) || !isfinite(width) || !isfinite(damping)) {
     format_error(PyExc_ValueError, "belly width %g must be > 0 m and damping %g >= 0 Pa s/m",
                  width, damping);
     return NULL;
+  }
+  if (!(shear_time >= 0.0 && shear_time <= 10.0)) {
+    format_error(PyExc_ValueError, "belly shear_time = %g s is invalid: must be in [0, 10]",
+                 shear_time);
+    return NULL;
+  }
+  if (inertia != Py_None) {
+    PyArrayObject* In = (PyArrayObject*)PyArray_FROMANY(inertia, NPY_DOUBLE, 2, 2,
+                                                       NPY_ARRAY_CARRAY_RO);
+    if (!In || PyArray_DIM(In, 0) != 6 || PyArray_DIM(In, 1) != 6) {
+      Py_XDECREF(In);
+      PyErr_Clear();
+      PyErr_SetString(PyExc_ValueError, "inertia must be a (6, 6) float64 array or None");
+      return NULL;
+    }
+    memcpy(M, PyArray_DATA(In), sizeof M);
+    Py_DECREF(In);
+    for (j = 0; j < 36; j++)
+      if (!isfinite(M[j])) {
+        PyErr_SetString(PyExc_ValueError, "inertia must be finite");
+        return NULL;
+      }
+    if (!(M[0] > 0.0) || M[0] != M[7] || M[0] != M[14] || !(M[21] > 0.0) || !(M[28] > 0.0) ||
+        !(M[35] > 0.0)) {
+      format_error(PyExc_ValueError, "inertia: mass %g kg must be > 0 on the diagonal's first "
+                   "three entries and the rotational diagonal (%g, %g, %g) kg m^2 > 0", M[0],
+                   M[21], M[28], M[35]);
+      return NULL;
+    }
   }
   P = (PyArrayObject*)PyArray_FROMANY(pts, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
   A = (PyArrayObject*)PyArray_FROMANY(areas, NPY_DOUBLE, 1, 1, NPY_ARRAY_CARRAY_RO);
@@ -887,12 +933,18 @@ static PyObject* coupler_set_belly(Coupler* self, PyObject* args) {
   PyMem_Free(self->belly_local);
   PyMem_Free(self->belly_area);
   PyMem_Free(self->belly_buf);
+  PyMem_Free(self->belly_work);
+  PyMem_Free(self->belly_shear);
   self->belly_local = PyMem_Malloc(sizeof(double) * 3 * (k > 0 ? k : 1));
   self->belly_area = PyMem_Malloc(sizeof(double) * (k > 0 ? k : 1));
-  self->belly_buf = PyMem_Malloc(sizeof(double) * 9 * (k > 0 ? k : 1));
-  if (!self->belly_local || !self->belly_area || !self->belly_buf) {
+  self->belly_buf = PyMem_Calloc(9 * (size_t)(k > 0 ? k : 1), sizeof(double));
+  self->belly_work = PyMem_Malloc(sizeof(double) * WTIM_PLATE_WORK * (k > 0 ? k : 1));
+  self->belly_shear = PyMem_Calloc(3 * (size_t)(k > 0 ? k : 1), sizeof(double));
+  if (!self->belly_local || !self->belly_area || !self->belly_buf || !self->belly_work ||
+      !self->belly_shear) {
     Py_DECREF(P);
     Py_DECREF(A);
+    self->nb = 0;
     return PyErr_NoMemory();
   }
   memcpy(self->belly_local, PyArray_DATA(P), sizeof(double) * 3 * k);
@@ -900,29 +952,109 @@ static PyObject* coupler_set_belly(Coupler* self, PyObject* args) {
   self->nb = k;
   self->belly_width = width;
   self->belly_damping = damping;
+  self->belly_shear_time = shear_time;
+  self->belly_implicit = inertia != Py_None;
+  if (self->belly_implicit) {
+    memcpy(self->belly_inertia, M, sizeof M);
+    /* the lower-left block is m [c]x */
+    self->belly_com[0] = M[6 * 5 + 1] / M[0];
+    self->belly_com[1] = M[6 * 3 + 2] / M[0];
+    self->belly_com[2] = M[6 * 4 + 0] / M[0];
+  }
   Py_DECREF(P);
   Py_DECREF(A);
   Py_RETURN_NONE;
 }
 
+/* The other forces on the rover for the belly's implicit step: gravity on its centre of mass
+ * and the wheels' soil forces and torques of the last compute() (world frame, torque about the
+ * base's COM bp).  Joint and motor forces are internal to the rover taken as one rigid body. */
+static void belly_other_wrench(const Coupler* self, const double bp[3], const double bq[4],
+                               double W[6]) {
+  double cw[3];
+  const double mg = self->belly_inertia[0] * self->gravity;
+  int i;
+  quat_rotate(bq, self->belly_com, cw);
+  W[0] = W[1] = 0.0;
+  W[2] = -mg;
+  W[3] = -cw[1] * mg;
+  W[4] = cw[0] * mg;
+  W[5] = 0.0;
+  if (!self->have_state) return;
+  for (i = 0; i < self->n; i++) {
+    const double* p = self->buf + 3 * i;
+    const double* f = self->buf + 12 * self->n + 3 * i;
+    const double* t = self->buf + 15 * self->n + 3 * i;
+    const double r[3] = {p[0] - bp[0], p[1] - bp[1], p[2] - bp[2]};
+    if (!isfinite(f[0] + f[1] + f[2] + t[0] + t[1] + t[2] + r[0] + r[1] + r[2])) continue;
+    W[0] += f[0];
+    W[1] += f[1];
+    W[2] += f[2];
+    W[3] += r[1] * f[2] - r[2] * f[1] + t[0];
+    W[4] += r[2] * f[0] - r[0] * f[2] + t[1];
+    W[5] += r[0] * f[1] - r[1] * f[0] + t[2];
+  }
+}
+
+/* The rover's spatial inertia in the world frame: each 3 x 3 block R B R^T. */
+static void belly_world_inertia(const Coupler* self, const double bq[4], double Mw[36]) {
+  double R[9];
+  int bi, bj, i, j, l;
+  for (j = 0; j < 3; j++) {
+    const double e[3] = {j == 0, j == 1, j == 2};
+    double c[3];
+    quat_rotate(bq, e, c);
+    for (i = 0; i < 3; i++) R[3 * i + j] = c[i];
+  }
+  for (bi = 0; bi < 2; bi++)
+    for (bj = 0; bj < 2; bj++) {
+      double T[9];
+      for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+          double acc = 0.0;
+          for (l = 0; l < 3; l++)
+            acc += R[3 * i + l] * self->belly_inertia[6 * (3 * bi + l) + 3 * bj + j];
+          T[3 * i + j] = acc;
+        }
+      for (i = 0; i < 3; i++)
+        for (j = 0; j < 3; j++) {
+          double acc = 0.0;
+          for (l = 0; l < 3; l++) acc += T[3 * i + l] * R[3 * j + l];
+          Mw[6 * (3 * bi + i) + 3 * bj + j] = acc;
+        }
+    }
+}
+
 PyDoc_STRVAR(belly_doc,
-             "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples]) -> (points, forces)\n\n"
+             "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]]) -> (points, forces)\n\n"
              "Soil pressure on the belly sample points for the base's inertial-frame pose and\n"
              "velocity (world frame).  Returns tuples of world points and forces [N] for the\n"
              "points in contact only (empty when the belly is clear of the soil); with\n"
-             "want_tuples false returns None (drive()'s lumped mode sums the stored forces).");
+             "want_tuples false returns None (drive()'s lumped mode sums the stored forces).\n"
+             "With dt > 0 [s] and set_belly's inertia, the forces are those at the end of a step\n"
+             "of dt of the rover as one rigid body under gravity and the last compute()'s wheel\n"
+             "forces, and the soil's shear state advances (wtim_plate_forces_implicit; call it\n"
+             "so once per physics step); otherwise the explicit, stateless ones.");
 
 static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  double bp[3], bq[4], bv[3], bw[3];
+  double bp[3], bq[4], bv[3], bw[3], dt = 0.0;
   int k = self->nb, i, m = 0, contact, want = 1;
   double *pos, *vel, *frc;
   PyObject *P, *F;
-  if (nargs != 4 && nargs != 5) {
+  if (nargs < 4 || nargs > 6) {
     PyErr_SetString(PyExc_TypeError,
-                    "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples])");
+                    "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]])");
     return NULL;
   }
-  if (nargs == 5 && (want = PyObject_IsTrue(args[4])) < 0) return NULL;
+  if (nargs >= 5 && (want = PyObject_IsTrue(args[4])) < 0) return NULL;
+  if (nargs == 6) {
+    dt = PyFloat_AsDouble(args[5]);
+    if (dt == -1.0 && PyErr_Occurred()) return NULL;
+    if (!(dt >= 0.0 && dt <= 1.0)) {
+      format_error(PyExc_ValueError, "belly: dt = %g s is invalid: must be in [0, 1]", dt);
+      return NULL;
+    }
+  }
   if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 || read_vec(args[2], bv, 3) < 0 ||
       read_vec(args[3], bw, 3) < 0)
     return NULL;
@@ -948,12 +1080,23 @@ static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t 
   {
     /* the soil under the base's centre stands for the whole belly */
     const wtimSoil* s = self->soils + soil_at(self, bp[0], bp[1]);
-    contact = wtim_plate_forces(k, &self->grid, s, self->belly_width, self->belly_damping, pos,
-                                vel, self->belly_area, frc);
+    if (self->belly_implicit && dt > 0.0) {
+      double Mw[36], W[6];
+      belly_world_inertia(self, bq, Mw);
+      belly_other_wrench(self, bp, bq, W);
+      contact = wtim_plate_forces_implicit(k, &self->grid, s, self->belly_width,
+                                           self->belly_damping, self->belly_shear_time, pos, vel,
+                                           self->belly_area, bp, Mw, W, dt, self->belly_shear,
+                                           self->belly_work, frc);
+    } else {
+      contact = wtim_plate_forces(k, &self->grid, s, self->belly_width, self->belly_damping, pos,
+                                  vel, self->belly_area, frc);
+    }
     self->belly_fresh = contact > 0;
     if (contact < 0) {
       PyErr_SetString(PyExc_ValueError,
-                      "belly: the soil under the chassis has kc/width + kphi <= 0 or n <= 0");
+                      "belly: the soil under the chassis has kc/width + kphi <= 0 or n <= 0, "
+                      "or the base's state is not finite");
       return NULL;
     }
   }
@@ -1926,7 +2069,38 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
   /* curvature of the ground within the footprint is not in the tangent plane: allow the
    * height range of the grid over the footprint's radius at the local slope, plus 2 cm */
   if (lowest < 0.02 + sqrt(extent) * sqrt(1.0 - N[2] * N[2])) Py_RETURN_TRUE;
+  /* clear of the soil: the next contact shears unsheared soil */
+  if (self->belly_shear) memset(self->belly_shear, 0, sizeof(double) * 3 * self->nb);
   Py_RETURN_FALSE;
+}
+
+PyDoc_STRVAR(belly_state_doc,
+             "belly_state() -> (points, forces, shear)\n\n"
+             "The belly's last step, as new (k, 3) float64 arrays, world frame: the sample points\n"
+             "[m] where belly() last placed them (zero before its first call), the soil's force\n"
+             "on each [N] (zero for points out of contact, and all zero\n"
+             "when the last step had no belly contact) and the soil's shear displacement under\n"
+             "each [m] (the implicit step's state).  A readout: it changes nothing.");
+
+static PyObject* coupler_belly_state(Coupler* self, PyObject* unused) {
+  npy_intp dims[2] = {self->nb, 3};
+  PyArrayObject *P = (PyArrayObject*)PyArray_ZEROS(2, dims, NPY_DOUBLE, 0);
+  PyArrayObject *F = (PyArrayObject*)PyArray_ZEROS(2, dims, NPY_DOUBLE, 0);
+  PyArrayObject *S = (PyArrayObject*)PyArray_ZEROS(2, dims, NPY_DOUBLE, 0);
+  if (!P || !F || !S) {
+    Py_XDECREF(P);
+    Py_XDECREF(F);
+    Py_XDECREF(S);
+    return NULL;
+  }
+  if (self->nb > 0 && self->belly_buf) {
+    memcpy(PyArray_DATA(P), self->belly_buf, sizeof(double) * 3 * self->nb);
+    if (self->belly_fresh)
+      memcpy(PyArray_DATA(F), self->belly_buf + 6 * self->nb, sizeof(double) * 3 * self->nb);
+    if (self->belly_shear)
+      memcpy(PyArray_DATA(S), self->belly_shear, sizeof(double) * 3 * self->nb);
+  }
+  return Py_BuildValue("(NNN)", P, F, S);
 }
 
 PyDoc_STRVAR(rigid_step_doc,
@@ -1934,7 +2108,7 @@ PyDoc_STRVAR(rigid_step_doc,
              "           dt, belly) -> (joint torques, base force, base torque)\n\n"
              "One physics step's soil and motor model of a rigid chassis in one call:\n"
              "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states); if belly is\n"
-             "true and belly_near(base_pos, base_quat), belly(..., False); then drive(joint_states,\n"
+             "true and belly_near(base_pos, base_quat), belly(..., False, dt); then drive(joint_states,\n"
              "commands, mode, dt, base_pos) in its lumped mode, whose result it returns.  A\n"
              "ValueError of the soil model starts 'soil: ', one of the motor model 'motor: '.");
 
@@ -1967,9 +2141,9 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
       PyObject* near = coupler_belly_near(self, args, 2);
       if (!near) goto soil_error;
       if (near == Py_True) {
-        PyObject* bargs[5] = {args[0], args[1], args[2], args[3], Py_False};
+        PyObject* bargs[6] = {args[0], args[1], args[2], args[3], Py_False, args[7]};
         Py_DECREF(near);
-        r = coupler_belly(self, bargs, 5);
+        r = coupler_belly(self, bargs, 6);
         if (!r) goto soil_error;
         Py_DECREF(r);
       } else {
@@ -2061,6 +2235,7 @@ static PyMethodDef coupler_methods[] = {
     {"set_belly", (PyCFunction)coupler_set_belly, METH_VARARGS, set_belly_doc},
     {"belly", (PyCFunction)(void (*)(void))coupler_belly, METH_FASTCALL, belly_doc},
     {"belly_near", (PyCFunction)(void (*)(void))coupler_belly_near, METH_FASTCALL, belly_near_doc},
+    {"belly_state", (PyCFunction)coupler_belly_state, METH_NOARGS, belly_state_doc},
     {"set_slip_sinkage", (PyCFunction)coupler_set_slip_sinkage, METH_O, set_slip_sinkage_doc},
     {"slip_sinkage", (PyCFunction)coupler_slip_sinkage, METH_NOARGS,
      "slip_sinkage() -> list: each wheel's relaxed slip (0 when the relaxation is off)"},

@@ -230,6 +230,12 @@ static inline double wtim__clamp(double x, double lo, double hi) {
 }
 static inline int wtim__finite(double x) { return isfinite(x) != 0; }
 
+/* A height grid with at least 2 x 2 samples, positive finite spacings and a finite origin. */
+static inline int wtim__grid_ok(const wtimGrid* g) {
+  return g && g->nx >= 2 && g->ny >= 2 && g->dx > 0.0 && g->dy > 0.0 && wtim__finite(g->x0) &&
+         wtim__finite(g->y0) && wtim__finite(g->dx) && wtim__finite(g->dy);
+}
+
 /* Everything about one evaluation that does not depend on the integration point. */
 typedef struct wtimCtx_ {
   const wtimSoil* soil;

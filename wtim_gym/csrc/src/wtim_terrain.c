@@ -1,5 +1,5 @@
-/* wtim_terrain.c -- soil with memory on a height grid: ruts, digging by slipping wheels, and the
- * soil pressure on a flat body part (belly).  Physics and sources: docs/physics.md. */
+/* wtim_terrain.c -- soil with memory on a height grid: ruts and digging by slipping wheels
+ * (the plate pressure on a body part is in wtim_plate.c).  Physics and sources: docs/physics.md. */
 #include <string.h>
 
 #include "wtim_internal.h"
@@ -33,10 +33,6 @@ wtimStatus wtim_soil_memory_check(const wtimSoilMemory* m, wtimError* err) {
   return WTIM_OK;
 }
 
-static int grid_ok(const wtimGrid* g) {
-  return g && g->nx >= 2 && g->ny >= 2 && g->dx > 0.0 && g->dy > 0.0 && wtim__finite(g->x0) &&
-         wtim__finite(g->y0) && wtim__finite(g->dx) && wtim__finite(g->dy);
-}
 
 /* A rectangle in the wheel's ground frame: x2 in [xa, xb], y2 in [ya, yb] about centre c with
  * horizontal unit axes ex (heading) and ey (axle), both projected on the xy plane. */
@@ -132,7 +128,7 @@ wtimStatus wtim_grid_deform_parts(const wtimGrid* grid, double* h, const double*
   double total = 0.0;
   int i;
   if (dug) *dug = 0.0;
-  if (!grid_ok(grid)) return wtim__fail(err, WTIM_ERR_STATE, "grid is NULL or malformed");
+  if (!wtim__grid_ok(grid)) return wtim__fail(err, WTIM_ERR_STATE, "grid is NULL or malformed");
   if (!h || !wheels || !pos || !axle || !v0 || !w0 || !res)
     return wtim__fail(err, WTIM_ERR_NULL, "wtim_grid_deform: NULL argument");
   if ((st = wtim_soil_memory_check(mem, err)) != WTIM_OK) return st;
@@ -238,46 +234,4 @@ wtimStatus wtim_grid_deform_parts(const wtimGrid* grid, double* h, const double*
   }
   if (dug) *dug = total;
   return WTIM_OK;
-}
-
-int wtim_plate_forces(int n, const wtimGrid* grid, const wtimSoil* soil, double plate_width,
-                      double damping, const double* pos, const double* vel, const double* area,
-                      double* force) {
-  int i, contacts = 0;
-  double k;
-  if (n == 0) return 0;
-  if (!grid_ok(grid) || !grid->h || !soil || !pos || !vel || !area || !force || n < 0) return -1;
-  if (!(plate_width > 0.0) || !wtim__finite(plate_width) || !(damping >= 0.0) ||
-      !wtim__finite(damping))
-    return -1;
-  k = soil->kc / plate_width + soil->kphi;
-  if (!(k > 0.0) || !(soil->n > 0.0)) return -1;
-  for (i = 0; i < n; i++) {
-    const double* p = pos + 3 * i;
-    const double* v = vel + 3 * i;
-    double* f = force + 3 * i;
-    double hz, N[3], z, vn, pr, vt[3], vtn, ft;
-    int j;
-    f[0] = f[1] = f[2] = 0.0;
-    if (!wtim__finite(p[0]) || !wtim__finite(p[1]) || !wtim__finite(p[2]) || !(area[i] > 0.0))
-      continue;
-    wtim_grid_query(grid, p[0], p[1], &hz, N);
-    z = (hz - p[2]) * N[2]; /* depth below the local tangent plane */
-    if (!(z > 0.0)) continue;
-    vn = v[0] * N[0] + v[1] * N[1] + v[2] * N[2];
-    pr = k * exp(soil->n * log(z)) - damping * vn;
-    if (!(pr > 0.0) || !wtim__finite(pr)) continue;
-    contacts++;
-    for (j = 0; j < 3; j++) {
-      f[j] = pr * area[i] * N[j];
-      vt[j] = v[j] - vn * N[j];
-    }
-    vtn = sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2]);
-    ft = (soil->c + pr * tan(soil->phi)) * area[i];
-    if (vtn > 0.0) {
-      const double scale = vtn < 0.01 ? vtn / 0.01 : 1.0;
-      for (j = 0; j < 3; j++) f[j] -= ft * scale * vt[j] / vtn;
-    }
-  }
-  return contacts;
 }

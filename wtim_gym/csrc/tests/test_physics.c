@@ -15,6 +15,13 @@
  *     for every state (including the blended band around vx = 0).
  *  6. the smooth-wheel reference case of issue 2 (two public codes agree; we must within 1 %).
  *  7. the steady-state solver returns a sinkage whose Fz equals the load.
+ *  8. a plate (a chassis belly) pushed sideways on loose soil below its friction bound: with the
+ *     stateless friction regularised in velocity (wtim_plate_forces, explicit) it rings at a
+ *     step of 2.5 m / slope and creeps on; with the soil's shear as an elastic-plastic state
+ *     (wtim_plate_forces_implicit) it stops where the shear spring carries the push and stays
+ *     there, at the same place for a 20 times smaller step; above the bound it slides at
+ *     (push - bound) / m; the forces keep the soil's laws (never pulling, shear within
+ *     (c + p tan phi) A); bad input is refused.
  * Every failed check prints what failed; the exit code is the number of failures (capped).
  */
 #include "wtim.h"
@@ -464,12 +471,153 @@ static void test_reference_case(void) {
   CHECK(st != WTIM_OK && e.msg[0] != 0, "negative load accepted (status %d)", (int)st);
 }
 
+/* The plate of test 8: a 50 kg body on 4 points of 0.1 m^2 at the corners of 0.4 x 0.2 m, on a
+ * flat grid of lunar-nominal soil (n = 1).  Semi-implicit Euler of its translation (the
+ * rotation is held), with a horizontal push along x and gravity; `implicit` picks the scheme.
+ * Writes the x velocity after each step to vx[steps] and returns the final x [m]. */
+static double plate_run(int implicit, double dt, int steps, double push, double z0, double* vx) {
+  static double h[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+  wtimGrid g = {3, 3, -5.0, -5.0, 5.0, 5.0, h};
+  wtimSoil s;
+  const double m = 50.0, gz = -9.81;
+  const double off[4][2] = {{0.2, 0.1}, {0.2, -0.1}, {-0.2, 0.1}, {-0.2, -0.1}};
+  double x[3] = {0.0, 0.0, -z0}, v[3] = {0.0, 0.0, 0.0}, M[36], W[6], work[4 * WTIM_PLATE_WORK];
+  double pos[12], vel[12], area[4] = {0.1, 0.1, 0.1, 0.1}, f[12], shear[12];
+  int k, i, j;
+  wtim_soil_default(&s);
+  s.c = 170.0;
+  s.phi = 35.0 * M_PI / 180.0;
+  s.n = 1.0;
+  s.kc = 1400.0;
+  s.kphi = 8.2e5;
+  s.K = 0.018;
+  s.gamma = 2430.0;
+  memset(M, 0, sizeof M);
+  memset(shear, 0, sizeof shear);
+  M[0] = M[7] = M[14] = m;
+  M[21] = 1.0;
+  M[28] = M[35] = 2.0;
+  for (k = 0; k < steps; k++) {
+    double F[3] = {push, 0.0, m * gz};
+    for (i = 0; i < 4; i++) {
+      pos[3 * i] = x[0] + off[i][0];
+      pos[3 * i + 1] = x[1] + off[i][1];
+      pos[3 * i + 2] = x[2];
+      for (j = 0; j < 3; j++) vel[3 * i + j] = v[j];
+    }
+    W[0] = F[0];
+    W[1] = F[1];
+    W[2] = F[2];
+    W[3] = W[4] = W[5] = 0.0;
+    if (implicit)
+      wtim_plate_forces_implicit(4, &g, &s, 0.2, 0.0, 0.05, pos, vel, area, x, M, W, dt, shear,
+                                 work, f);
+    else
+      wtim_plate_forces(4, &g, &s, 0.2, 0.0, pos, vel, area, f);
+    for (i = 0; i < 4; i++) {
+      const double* fi = f + 3 * i;
+      const double fn = fi[2]; /* flat ground: N = z */
+      const double ftan = sqrt(fi[0] * fi[0] + fi[1] * fi[1]);
+      CHECK(fn >= 0.0, "plate point %d pulls: Fz = %g N (implicit %d, step %d)", i, fn,
+            implicit, k);
+      CHECK(ftan <= s.c * area[i] + fn * tan(s.phi) + 1e-9,
+            "plate point %d rubs with %g N > bound %g N (implicit %d, step %d)", i, ftan,
+            s.c * area[i] + fn * tan(s.phi), implicit, k);
+      for (j = 0; j < 3; j++) F[j] += fi[j];
+    }
+    for (j = 0; j < 3; j++) {
+      v[j] += dt * F[j] / m;
+      x[j] += dt * v[j];
+    }
+    vx[k] = v[0];
+  }
+  return x[0];
+}
+
+static void test_plate_implicit(void) {
+  /* at rest the plate carries the weight: z0 = m g / (k A) with k = kc/b + kphi */
+  const double kp = 1400.0 / 0.2 + 8.2e5, z0 = 50.0 * 9.81 / (kp * 0.4);
+  /* friction bound (c + p tan phi) A = 4 * 17 N + 490.5 N * tan 35 = 411 N */
+  const double bound = 4 * 170.0 * 0.1 + 50.0 * 9.81 * tan(35.0 * M_PI / 180.0);
+  const double slope = bound / 0.01, push = 100.0;
+  const double dt = 2.5 * 50.0 / slope; /* 3 ms: explicit stability needs dt < 2 m / slope */
+  static double ve[2000], vi[2000], vs[2000];
+  double xe, xi, xi2, xs;
+  int k, flips_e = 0, flips_i = 0;
+  xe = plate_run(0, dt, 400, push, z0, ve);
+  xi = plate_run(1, dt, 400, push, z0, vi);
+  for (k = 201; k < 400; k++) {
+    /* a turn of the velocity larger than round-off */
+    const double tol = 1e-16;
+    flips_e += (ve[k] - ve[k - 1]) * (ve[k - 1] - ve[k - 2]) < -tol;
+    flips_i += (vi[k] - vi[k - 1]) * (vi[k - 1] - vi[k - 2]) < -tol;
+  }
+  /* the stateless friction regularised in velocity rings at this step and creeps on */
+  CHECK(flips_e > 100, "explicit plate at dt %g s: expected ringing, %d flips", dt, flips_e);
+  CHECK(xe > 0.5 * 1.2 * 0.01 * push / bound, "explicit plate: expected creep, x = %g m", xe);
+  /* the soil's shear as a spring: pushed below its bound the plate stops where the spring
+   * (c + p tan phi) A / K carries the push, x = push K / bound = 4.4 mm, and stays there */
+  CHECK(fabs(vi[399]) < 1e-6, "implicit plate still moves at %g m/s after 1.2 s", vi[399]);
+  CHECK(fabs(xi - push * 0.018 / bound) < 0.05 * push * 0.018 / bound,
+        "implicit plate stops at %g m, expected %g (push K / bound)", xi, push * 0.018 / bound);
+  xi2 = plate_run(1, dt, 800, push, z0, vs);
+  CHECK(fabs(xi2 - xi) < 1e-6, "implicit plate crept from %g to %g m", xi, xi2);
+  CHECK(flips_i < 10, "implicit plate rings: %d turns in 200 steps", flips_i);
+  /* the same at a 20 times smaller step: the schemes integrate the same equations */
+  xs = plate_run(1, 0.05 * dt, 2000, push, z0, vs);
+  CHECK(fabs(xs - xi) < 0.03 * xi, "implicit plate stops at %g m at dt %g s, %g m at %g s", xs,
+        0.05 * dt, xi, dt);
+  /* pushed above the bound it slides: acceleration (push - bound) / m */
+  {
+    const double big = 1.5 * bound;
+    const double x1 = plate_run(1, dt, 400, big, z0, vs);
+    const double a = (vs[399] - vs[199]) / (200 * dt);
+    CHECK(fabs(a - (big - bound) / 50.0) < 0.05 * (big - bound) / 50.0,
+          "a plate pushed at 1.5 x its bound accelerates at %g m/s^2, expected %g", a,
+          (big - bound) / 50.0);
+    CHECK(x1 > 0.1, "a plate pushed above its bound did not slide (x = %g m)", x1);
+  }
+  {
+    /* a plate pulled out fast: nothing pulls; bad input is refused */
+    static double h[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+    wtimGrid g = {3, 3, -5.0, -5.0, 5.0, 5.0, h};
+    wtimSoil s;
+    double pos[3] = {0.0, 0.0, -0.01}, vel[3] = {0.3, 0.0, 2.0}, area = 0.1, f[3], o[3] = {0, 0, 0};
+    double M[36], W[6] = {0, 0, 0, 0, 0, 0}, work[WTIM_PLATE_WORK], sh[3] = {0.0, 0.0, 0.0};
+    memset(M, 0, sizeof M);
+    M[0] = M[7] = M[14] = 50.0;
+    M[21] = M[28] = M[35] = 1.0;
+    wtim_soil_default(&s);
+    s.c = 170.0;
+    s.phi = 0.6;
+    s.n = 1.0;
+    s.kphi = 8.2e5;
+    s.K = 0.018;
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, 0.0, pos, vel, &area, o, M, W, 0.005, sh,
+                                     work, f) == 0 && f[0] == 0.0 && f[1] == 0.0 && f[2] == 0.0,
+          "a plate point leaving the soil within the step must carry nothing: %g %g %g", f[0],
+          f[1], f[2]);
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, 0.0, pos, vel, &area, o, M, W, 0.0, sh,
+                                     work, f) == -1, "dt = 0 accepted");
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, -1.0, pos, vel, &area, o, M, W, 0.005,
+                                     sh, work, f) == -1, "shear_time < 0 accepted");
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, 0.0, pos, vel, &area, o, M, W, 0.005,
+                                     NULL, work, f) == -1, "shear = NULL accepted");
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, 0.0, pos, vel, &area, o, M, W, 0.005, sh,
+                                     NULL, f) == -1, "work = NULL accepted");
+    M[0] = NAN;
+    CHECK(wtim_plate_forces_implicit(1, &g, &s, 0.2, 0.0, 0.0, pos, vel, &area, o, M, W, 0.005, sh,
+                                     work, f) == -1, "a NaN inertia accepted");
+  }
+}
+
 int main(void) {
   test_defaults();
   test_liftoff();
   test_fz_monotone();
   test_symmetries();
   test_reference_case();
+  test_plate_implicit();
   printf("test_physics: %d checks, %d failed\n", g_checks, g_fail);
   return g_fail ? (g_fail > 100 ? 100 : g_fail) : 0;
 }
