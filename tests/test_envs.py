@@ -173,6 +173,35 @@ def test_invalid_config_values_raise(env_id):
             _make(env_id, **kwargs)
 
 
+@pytest.mark.parametrize("key, value", [("exit_grade", -0.1), ("exit_grade", 3.0),
+                                        ("trap_length", 0.1), ("trap_length", "5"),
+                                        ("trap_n1", -1.0), ("trap_n1", math.nan)])
+def test_invalid_sinkage_escape_trap_raises_naming_the_key(key, value):
+    with pytest.raises(ValueError, match=f"{key} = "):
+        _make("wtim_gym/SinkageEscape-v0", **{key: value})
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_leaving_the_terrain_terminates_and_is_no_success(env_id):
+    env = _make(env_id)
+    try:
+        env.reset(seed=0)
+        u = env.unwrapped
+        sim = u.sim
+        xmax = sim.terrain.extent[1]
+        # past every goal in x, but 0.3 m from the grid's edge (within the 0.5 m margin)
+        pos, orn = sim.p.getBasePositionAndOrientation(sim.rover.body, physicsClientId=sim.cid)
+        h, _ = sim.terrain.height(np.array([xmax - 0.3]), np.array([pos[1]]))
+        sim.p.resetBasePositionAndOrientation(sim.rover.body, [xmax - 0.3, pos[1],
+                                                               float(h[0]) + 0.3], orn,
+                                              physicsClientId=sim.cid)
+        _, _, terminated, truncated, info = env.step(np.zeros(env.action_space.shape))
+        assert terminated and not truncated
+        assert info["off_terrain"] and not info["is_success"]
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("value", [-1.0, math.nan, math.inf, 2e3, "1"])
 def test_invalid_slip_sinkage_length_raises_naming_it(value):
     with pytest.raises(ValueError, match="slip_sinkage_length"):

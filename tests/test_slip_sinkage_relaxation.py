@@ -16,8 +16,8 @@ import pytest
 
 import wtim_gym  # noqa: F401
 
-MER_TRAP = dict(rover="mer", max_episode_steps=2400, trap_length=1.5, exit_margin=0.3,
-                gravity=3.721)
+MER_TRAP = dict(rover="mer", max_episode_steps=2400, trap_length=1.5, exit_grade=0.5,
+                exit_margin=0.3, gravity=3.721)
 
 
 def _first_steps(length: float, n: int = 40) -> tuple[np.ndarray, float, list[float]]:

@@ -28,6 +28,7 @@ firm_soil: wong_lete_sand
 trap_soil: lunar_nominal
 trap_n1: 1.2
 trap_length: 5.0
+exit_grade: 1.0
 exit_margin: 1.0
 start_sinkage: 0.05
 start_sinkage_jitter: 0.03

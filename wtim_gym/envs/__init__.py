@@ -3,7 +3,7 @@
 ========================================  =====================================  ==================
 id                                        class                                  max_episode_steps
 ========================================  =====================================  ==================
-``wtim_gym/SinkageEscape-v0``             :class:`.SinkageEscapeEnv`             1200
+``wtim_gym/SinkageEscape-v0``             :class:`.SinkageEscapeEnv`             600
 ``wtim_gym/SlopeTraversal-v0``            :class:`.SlopeTraversalEnv`            600
 ``wtim_gym/TractionControl-v0``           :class:`.TractionControlEnv`           1000
 ========================================  =====================================  ==================
@@ -14,7 +14,7 @@ The environment modules (and pybullet) are imported only when an environment is 
 from __future__ import annotations
 
 ENVS: dict[str, tuple[str, int]] = {
-    "wtim_gym/SinkageEscape-v0": ("wtim_gym.envs.sinkage_escape:SinkageEscapeEnv", 1200),
+    "wtim_gym/SinkageEscape-v0": ("wtim_gym.envs.sinkage_escape:SinkageEscapeEnv", 600),
     "wtim_gym/SlopeTraversal-v0": ("wtim_gym.envs.slope_traversal:SlopeTraversalEnv", 600),
     "wtim_gym/TractionControl-v0": ("wtim_gym.envs.traction_control:TractionControlEnv", 1000),
 }

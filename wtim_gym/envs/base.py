@@ -30,6 +30,9 @@ from wtim_gym.terramechanics import ModelOptions, Soil
 __all__ = ["RoverEnv", "merge_config", "load_env_config"]
 
 OBSERVATION_SETS = ("proprioceptive", "privileged")
+# the episode ends when the base comes this close to the terrain's edge [m]: beyond the grid the
+# soil continues as the edge's surface, which is not the designed task
+OFF_TERRAIN_MARGIN = 0.5
 CONTROL_MODES = ("speed", "torque")
 
 #: Multiplicative ranges of the soil parameters randomised per episode when
@@ -117,7 +120,9 @@ class RoverEnv(gym.Env):
     ``slip`` [-] and ``sinkage`` [m] (at the mid-plane; negative where that is above the
     surface), per motor ``motor_current`` [A], ``motor_torque`` [N m, wheel side],
     ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor side],
-    ``is_success``, ``time`` [s], and the episode totals so far ``episode_energy`` [J],
+    ``is_success``, ``off_terrain`` (the base came within ``OFF_TERRAIN_MARGIN`` = 0.5 m of the
+    terrain's edge: the episode terminates, never a success), ``time`` [s], and the episode
+    totals so far ``episode_energy`` [J],
     ``episode_energy_per_metre`` [J/m] and ``episode_cost_of_transport`` [-] (inf until the
     rover has made good > 1 µm; at the last step they are the episode's totals).
     """
@@ -264,6 +269,7 @@ class RoverEnv(gym.Env):
         self._start_goal_dist = float(np.linalg.norm(self.goal - pos[:2]))
         self._last_goal_dist = self._start_goal_dist
         self._energy_prev = 0.0
+        self._off_terrain = False
         with self.sim.cached_readout():
             return self._observation(), self._info({}, False)
 
@@ -290,10 +296,12 @@ class RoverEnv(gym.Env):
         pos = sim.snapshot().position
         goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
         energy = sim.power.propulsion_energy()
+        off = not sim.terrain.contains(pos[0], pos[1], OFF_TERRAIN_MARGIN)
+        self._off_terrain = off
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
-                "energy": energy - self._energy_prev, "diverged": diverged}
+                "energy": energy - self._energy_prev, "diverged": diverged, "off_terrain": off}
         terms, terminated = self._reward(a, step)
-        if diverged:
+        if diverged or off:
             terminated = True
         self._last_goal_dist = goal_dist
         self._energy_prev = energy
@@ -400,6 +408,7 @@ class RoverEnv(gym.Env):
             "motor_power": ms[:, 4],
             "motor_speed": ms[:, 5],
             "is_success": bool(getattr(self, "_success", False)),
+            "off_terrain": bool(getattr(self, "_off_terrain", False)),
             "episode_energy": energy,
             "episode_energy_per_metre": energy / made_good if moved else math.inf,
             "episode_cost_of_transport": energy / (self.rover_cfg.mass * sim.gravity

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -9,8 +10,29 @@ import numpy as np
 
 from wtim_gym.envs.base import RoverEnv, _soil
 from wtim_gym.sim.terrain import SoilMemory, Terrain
+from wtim_gym.terramechanics import Soil
 
 __all__ = ["SinkageEscapeEnv"]
+
+# width of one band of the graded exit [m] (5 cells of the default 0.04 m grid)
+GRADE_BAND = 0.2
+
+
+def blend_soils(a: Soil, b: Soil, f: float) -> Soil:
+    """The soil a fraction ``f`` in [0, 1] of the way from ``a`` to ``b``: the moduli kc, kphi
+    geometrically (when both are > 0, else linearly), c, phi, n, K, gamma and Ding's n1
+    linearly; the other fields are a's below f = 0.5 and b's from it."""
+    def lin(x: float, y: float) -> float:
+        return x + (y - x) * f
+
+    def geo(x: float, y: float) -> float:
+        return x * (y / x) ** f if x > 0 and y > 0 else lin(x, y)
+
+    base = a if f < 0.5 else b
+    return dataclasses.replace(base, c=lin(a.c, b.c), phi=lin(a.phi, b.phi), n=lin(a.n, b.n),
+                               kc=geo(a.kc, b.kc), kphi=geo(a.kphi, b.kphi), K=lin(a.K, b.K),
+                               gamma=lin(a.gamma, b.gamma), n1=lin(a.n1, b.n1),
+                               name=f"{a.name} -> {b.name} ({f:.2f})")
 
 
 class SinkageEscapeEnv(RoverEnv):
@@ -87,6 +109,7 @@ class SinkageEscapeEnv(RoverEnv):
             "trap_soil": "lunar_nominal",
             "trap_n1": 1.2,
             "trap_length": 5.0,
+            "exit_grade": 1.0,
             "exit_margin": 1.0,
             "start_sinkage": 0.05,
             "start_sinkage_jitter": 0.03,
@@ -100,12 +123,25 @@ class SinkageEscapeEnv(RoverEnv):
         })
         return cfg
 
+    def _validate_config(self) -> None:
+        super()._validate_config()
+        c = self.config
+        length = c["trap_length"]
+        if not (isinstance(length, int | float) and 0.5 <= length <= 0.9 * c["terrain_size"][0]):
+            raise ValueError(f"trap_length = {length!r} m is invalid: must be in [0.5, "
+                             f"{0.9 * c['terrain_size'][0]:g}] (0.9 x the terrain's length)")
+        grade = c["exit_grade"]
+        if not (isinstance(grade, int | float) and 0.0 <= grade <= 0.5 * length):
+            raise ValueError(f"exit_grade = {grade!r} m is invalid: must be in [0, "
+                             f"{0.5 * length:g}] (half the trap_length)")
+        n1 = c["trap_n1"]
+        if not (isinstance(n1, int | float) and 0.0 <= n1 <= 5.0):
+            raise ValueError(f"trap_n1 = {n1!r} is invalid: must be in [0, 5]")
+
     def _make_terrain(self) -> Terrain:
         c = self.config
         firm = _soil(c["firm_soil"])
         trap = _soil(c["trap_soil"])
-        import dataclasses
-
         trap = dataclasses.replace(trap, n1=float(c["trap_n1"]))
         firm, trap = self._randomised_soils([firm, trap])
         # soil 2: the trap soil without slip-sinkage, used only while the rover settles into its
@@ -120,9 +156,20 @@ class SinkageEscapeEnv(RoverEnv):
         smap = np.zeros((ny, nx), dtype=np.int32)
         half = 0.5 * c["trap_length"]
         smap[:, np.abs(x) <= half] = 1
+        # soils 3..: the graded exit, the last exit_grade m of the trench firming up towards the
+        # firm soil in bands of GRADE_BAND m. With an abrupt edge the rover's own ruts (each
+        # following wheel sinks from the rut floor: ~2x the front wheels' depth) end in a
+        # 70-100 mm step at the firm soil, on which the converged belly contact high-centres
+        # every controller (docs/environments.md)
+        grade = float(c["exit_grade"])
+        bands = int(math.ceil(grade / GRADE_BAND - 1e-9)) if grade > 0 else 0
+        soils = [firm, trap, settle]
+        for k in range(bands):
+            soils.append(blend_soils(trap, firm, (k + 0.5) / bands))
+            x0 = half - grade + k * grade / bands
+            smap[:, (x > x0) & (x <= x0 + grade / bands) & (np.abs(x) <= half)] = 3 + k
         self._trap_x = (-half, half)
-        return Terrain(np.zeros((ny, nx)), h, [firm, trap, settle], smap,
-                       memory=SoilMemory(**c["memory"]))
+        return Terrain(np.zeros((ny, nx)), h, soils, smap, memory=SoilMemory(**c["memory"]))
 
     def _start_pose(self) -> tuple[float, float, float]:
         return (0.0, 0.0, 0.0)
@@ -188,7 +235,7 @@ class SinkageEscapeEnv(RoverEnv):
         snap = sim.snapshot()
         x = snap.position[0]
         tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]: body z . up
-        self._success = bool(x >= self.goal[0]) and not tipped
+        self._success = bool(x >= self.goal[0]) and not tipped and not step["off_terrain"]
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
             "progress": w["w_progress"] * step["progress"],

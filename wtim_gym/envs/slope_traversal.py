@@ -32,7 +32,8 @@ class SlopeTraversalEnv(RoverEnv):
     **Success**: the base comes within ``goal_radius`` m of the goal (horizontal distance).
 
     **Failure modes** (terminated, with the ``fail`` penalty): tipping over (tilt beyond
-    ``tip_angle``); sliding back more than ``slide_limit`` m below the best progress; stuck —
+    ``tip_angle``); leaving the terrain (``"off_terrain"``: within 0.5 m of its edge); sliding
+    back more than ``slide_limit`` m below the best progress; stuck —
     less than ``stuck_progress`` m of progress over the last ``stuck_time`` s.
 
     **Action, observation**: as :class:`~wtim_gym.envs.sinkage_escape.SinkageEscapeEnv`.
@@ -119,10 +120,11 @@ class SlopeTraversalEnv(RoverEnv):
         slid = d > self._best_dist + c["slide_limit"]
         stuck = (len(self._history) > self._window
                  and self._history[-self._window - 1] - d < c["stuck_progress"])
-        self._success = d <= c["goal_radius"] and not tipped
-        failed = (tipped or slid or stuck) and not self._success
-        self.failure = ("tipped" if tipped else "slid_back" if slid else "stuck") if failed \
-            else None
+        off = step["off_terrain"]
+        self._success = d <= c["goal_radius"] and not tipped and not off
+        failed = (tipped or off or slid or stuck) and not self._success
+        self.failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
+                        else "stuck") if failed else None
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
             "progress": w["w_progress"] * step["progress"],

@@ -22,7 +22,8 @@ class TractionControlEnv(RoverEnv):
     ``control="torque"``), with the least slip and energy: the classic traction-control problem.
 
     **Success**: the base reaches the end of the course (``course_length`` m).
-    **Termination**: success, or tipping over. **Truncation**: ``max_episode_steps = 1000``
+    **Termination**: success, tipping over, or leaving the terrain (``info["off_terrain"]``).
+    **Truncation**: ``max_episode_steps = 1000``
     (50 s at the default 20 Hz; the course takes 40 s at the target speed).
 
     **Action**: per driven wheel a torque ``a · τ_max`` [N m] (or a speed with
@@ -100,7 +101,8 @@ class TractionControlEnv(RoverEnv):
         vx = snap.body_linear_velocity[0]
         slip = snap.slip
         tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]: body z . up
-        self._success = snap.position[0] >= self.goal[0] and not tipped
+        self._success = (snap.position[0] >= self.goal[0] and not tipped
+                         and not step["off_terrain"])
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
             "speed": -w["w_speed"] * (vx - c["target_speed"]) ** 2 / c["control_rate"],
