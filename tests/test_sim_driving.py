@@ -150,3 +150,32 @@ def test_skid_steer_turns_toward_the_slower_side(rover, dt, min_efficiency):
     # mirror symmetry (measured: husky 3 %, ugv8 9 %: the ruts the turning rover runs in are
     # stamped on the grid, which is not mirror-symmetric about the rover's path)
     assert yaw["left"] == pytest.approx(-yaw["right"], rel=0.15)
+
+
+@pytest.mark.parametrize("rover", ["husky", "ugv8"])
+def test_full_throttle_spin_up_rides_the_current_limit_at_any_step(rover):
+    """A full speed command from rest saturates the motors at the current limit; the implicit
+    spin step must integrate that limited torque (and its slope), not the speed loop's unlimited
+    one. It took the PI law's: the Husky's wheels reached 3.9-4.4 rad/s after 50 ms at dt = 5 ms
+    but 2.0 rad/s at 0.625 ms (SinkageEscape's full throttle dug in at 5 ms and escaped in 75 %
+    of the episodes at 0.625 ms)."""
+    speeds = {}
+    for dt in (0.005, 0.00125):
+        sim = Simulation(rover, Terrain.flat("lunar_nominal", 6.0, 0.05), dt=dt)
+        try:
+            sim.step(int(round(0.5 / dt)))
+            sim.set_wheel_commands(np.full(len(sim._driven), sim.cfg.nominal_wheel_speed))
+            sim.step(1)
+            m = sim.motor_readout()
+            bank = sim.motors
+            assert np.all(m["saturated"])
+            assert np.allclose(np.abs(m["current"]), bank.I_max, rtol=1e-6)
+            sim.step(int(round(0.05 / dt)) - 1)
+            w = np.asarray(sim.wheel_speeds())
+            # no faster than the current-limited torque alone could spin the wheel and rotor
+            limit = np.asarray(bank.k_t * bank.I_max * bank.N * bank.eta)
+            assert np.all(w <= limit * 0.05 / sim.wheel_axle_inertia * 1.01)
+            speeds[dt] = w
+        finally:
+            sim.close()
+    assert np.allclose(speeds[0.005], speeds[0.00125], rtol=0.05), speeds

@@ -1781,15 +1781,33 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
   const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
   const double visc = P[MP_VISC] * wm;
   const double J = P[MP_J];
-  double vreq, v, i, ts, err, tau_u, D;
+  double vreq, v, i, ts, err, tau_u, D, vlaw;
+  int limited = 0; /* the command law's torque was beyond the limits before the implicit step:
+                     * +1 above, -1 below */
   motor_law(P, S, mode, cmd, w, &vreq, &err, &tau_u, &D);
   v = vreq;
+  vlaw = vreq;
   if (J > 0.0) {
     double dw, tau;
     double gain;
     {
       const double tsu = kt * (vreq - emf) / R - coul - visc;
       gain = tsu * wm >= 0.0 ? N * eta : N / eta;
+    }
+    {
+      /* a command beyond the limits: the implicit steps integrate the torque the motor can
+       * give at this speed, with that torque's own slope against spin (the current limit's:
+       * friction only; the supply voltage's: back-EMF), not the command law's */
+      const double vtop = fmin(hi, P[MP_VMAX]), vbot = fmax(lo, -P[MP_VMAX]);
+      const double t_hi = gain * (kt * (vtop - emf) / R - coul - visc);
+      const double t_lo = gain * (kt * (vbot - emf) / R - coul - visc);
+      if (tau_u > t_hi || tau_u < t_lo) {
+        const int top = tau_u > t_hi;
+        const int by_voltage = top ? P[MP_VMAX] < hi : -P[MP_VMAX] > lo;
+        tau_u = top ? t_hi : t_lo;
+        D = gain * N * (P[MP_VISC] + (by_voltage ? kt * kt / R : 0.0));
+        limited = top ? 1 : -1;
+      }
     }
     if (self->mob_pre && self->mob_pre[2 * wi + 1] != 0.0) {
       tau = self->mob_pre[2 * wi]; /* the suspension's coupled step (mobility_step) */
@@ -1810,7 +1828,7 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
     v = fmin(v, hi);
     v = fmax(v, -P[MP_VMAX]);
     v = fmin(v, P[MP_VMAX]);
-    S[MS_SAT] = v != vpre ? 1.0 : 0.0;
+    S[MS_SAT] = v != vpre || limited ? 1.0 : 0.0;
     /* anti-windup tracks the limits only: the semi-implicit step's own lowering of the
      * voltage below vreq is not saturation (it pulled the integrator back every step and made
      * MER's speed loop sluggish: 0.1-0.2 of a 0.385 rad/s command) */
@@ -1823,7 +1841,11 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
   S[MS_POWER] = v * i;
   S[MS_OMEGA] = wm;
   S[MS_TORQUE] = ts * (ts * wm >= 0.0 ? N * eta : N / eta);
-  if (mode == 0) S[MS_INT] += P[MP_KI] * dt * err + P[MP_KAW] * (v - vreq);
+  /* a motor held at a limit by the command law does not integrate the error that drives it
+   * further into that limit (conditional integration: back-calculation from the limited
+   * voltage would see no saturation, and the integrator wound up: 8 % overshoot) */
+  if (mode == 0 && !(limited * err > 0.0))
+    S[MS_INT] += P[MP_KI] * dt * err + P[MP_KAW] * (v - vreq);
   return S[MS_TORQUE];
 }
 
