@@ -21,24 +21,11 @@
 #include <numpy/arrayobject.h>
 
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <stdint.h>
 #include <string.h>
 
 #include "wtim.h"
-
-/* Raise `type` with a printf-formatted message: PyErr_Format knows no %g (it printed "%g" and
- * misread the arguments after it), so messages with floats are formatted here.  Returns NULL. */
-static PyObject* format_error(PyObject* type, const char* fmt, ...) {
-  char msg[512];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  PyErr_SetString(type, msg);
-  return NULL;
-}
+#include "wtim_format_error.h"
 
 #define CHUNK 64           /* wheels per inner batch call (stack buffers, no malloc)       */
 #define GIL_RELEASE_N 32   /* release the GIL for batches at least this large               */

@@ -11,23 +11,10 @@
 #define NPY_NO_DEPRECATED_API NPY_1_20_API_VERSION
 #include <numpy/arrayobject.h>
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
 #include <string.h>
 
 #include "wtim.h"
-
-/* Raise `type` with a printf-formatted message: PyErr_Format knows no %g (it printed "%g" and
- * misread the arguments after it), so messages with floats are formatted here.  Returns NULL. */
-static PyObject* format_error(PyObject* type, const char* fmt, ...) {
-  char msg[512];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  PyErr_SetString(type, msg);
-  return NULL;
-}
+#include "wtim_format_error.h"
 
 /* rates per wheel in the articulated suspension's coupled step (mobility_step): travel along
  * x2, speed along the normal, spin about the axle, joint speed, lateral speed along y2 */
