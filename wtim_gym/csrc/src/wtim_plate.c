@@ -129,11 +129,11 @@ static void point_rate(const double* dV, const double* r, double* du) {
  * displacement j (Janosi-Hanamoto's tau = tau_max (1 - exp(-j/K)) by its initial slope
  * tau_max / K, capped at tau_max), with a Kelvin-Voigt damper of relaxation time tau_d:
  *     F_t = -k_t (j + dt u_t + tau_d u_t),  k_t = (c + p tan phi) A / K,
- * |F_t| <= (c + p tan phi) A, with u_t the end-of-step sliding velocity.  Writes F_t, the new j
- * (at the yield surface when sliding) and returns whether the point slides. */
-static int shear_law(const wtimSoil* soil, double pr, double area, double dt, double tau_d,
-                     const double* j0, const double* ut, double* ft, double* j1) {
-  const double cap = (soil->c + pr * tan(soil->phi)) * area;
+ * |F_t| <= (c + p tan phi) A, with u_t the end-of-step sliding velocity (tphi = tan phi).  Writes
+ * F_t, the new j (at the yield surface when sliding) and returns whether the point slides. */
+static int shear_law(const wtimSoil* soil, double tphi, double pr, double area, double dt,
+                     double tau_d, const double* j0, const double* ut, double* ft, double* j1) {
+  const double cap = (soil->c + pr * tphi) * area;
   const double kt = cap / (soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN);
   double jt[3], e[3], en;
   int l;
@@ -162,7 +162,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
                                const double origin[3], const double inertia[36],
                                const double wrench[6], double dt, double* shear, double* work,
                                double* force) {
-  double k, A[36], b[6], dV[6], Kmod;
+  double k, A[36], b[6], dV[6], Kmod, tphi;
   int i, j, l, contacts = 0;
   if (n == 0) return 0;
   if (!plate_args_ok(n, grid, soil, plate_width, damping, pos, vel, area, force, &k) || !origin ||
@@ -178,6 +178,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
     b[j] = wrench[j];
   }
   Kmod = soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN;
+  tphi = tan(soil->phi);
   /* pass 1: each point's force at the end of the step with the present velocity (its depth
    * predicted along it), and its slope D against the end-of-step velocity;
    * A = M - dt sum B^T D B, b = other wrench + sum B^T F */
@@ -214,7 +215,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
       js[j] -= jdotn * W[j]; /* the shear lies in the present tangent plane */
       ut[j] = u[j] - un * W[j];
     }
-    slides = shear_law(soil, pr, area[i], dt, shear_time, js, ut, ft, jn);
+    slides = shear_law(soil, tphi, pr, area[i], dt, shear_time, js, ut, ft, jn);
     for (j = 0; j < 3; j++) f[j] = pr * area[i] * W[j] + ft[j];
     /* slopes: dpr/du = -cn N^T (damping, and the depth's change -dt u.N on the stiffness) */
     {
@@ -222,7 +223,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
       cn = damping + dt * soil->n * k * exp((soil->n - 1.0) * log(zz));
       W[13] = cn;
     }
-    cap = (soil->c + pr * tan(soil->phi)) * area[i];
+    cap = (soil->c + pr * tphi) * area[i];
     kt = cap / Kmod;
     for (j = 0; j < 3; j++)
       for (l = 0; l < 3; l++) {
@@ -241,7 +242,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
         }
         /* and the friction's share of the pressure: F_t is proportional to (c + p tan phi) */
         D[3 * j + l] = -area[i] * cn * W[j] * W[l] + dft +
-                       (cap > 0.0 ? ft[j] * area[i] * tan(soil->phi) / cap : 0.0) * (-cn) * W[l];
+                       (cap > 0.0 ? ft[j] * area[i] * tphi / cap : 0.0) * (-cn) * W[l];
       }
     for (c = 0; c < 6; c++) {
       double e[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}, col[3];
@@ -298,7 +299,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
     for (j = 0; j < 3; j++) u1[j] = u[j] + du[j];
     un = u1[0] * W[0] + u1[1] * W[1] + u1[2] * W[2];
     for (j = 0; j < 3; j++) ut[j] = u1[j] - un * W[j];
-    shear_law(soil, pr, area[i], dt, shear_time, js, ut, ft, jn);
+    shear_law(soil, tphi, pr, area[i], dt, shear_time, js, ut, ft, jn);
     if (!wtim__finite(ft[0]) || !wtim__finite(ft[1]) || !wtim__finite(ft[2])) continue;
     for (j = 0; j < 3; j++) {
       f[j] = fn * W[j] + ft[j];
