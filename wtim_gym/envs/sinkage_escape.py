@@ -39,7 +39,9 @@ class SinkageEscapeEnv(RoverEnv):
     r"""Escape from a loose-sand trap (``wtim_gym/SinkageEscape-v0``).
 
     **Scenario.** Level ground of firm soil (``firm_soil``) crossed by a trench of loose soil
-    (``trap_soil``, ``trap_length`` m long in x, across the whole terrain). The rover starts
+    (``trap_soil``, ``trap_length`` m long in x, across the whole terrain) whose last
+    ``exit_grade`` m firm up towards the firm soil (bands of 0.2 m; the moduli interpolated
+    geometrically, the rest linearly, Ding's n1 down to the firm soil's). The rover starts
     inside the trench, heading +x, each wheel already dug ``start_sinkage`` wheel radii deep
     with its rut behind it (randomised ±``start_sinkage_jitter``), as after a drive that ended
     in high slip. Loose soil remembers (``docs/physics.md``): wheels slipping above the
@@ -69,9 +71,10 @@ class SinkageEscapeEnv(RoverEnv):
     * ``success``: ``+w_success`` on reaching the goal;
     * ``tip``: ``−w_tip`` when the rover tips over (roll or pitch beyond ``tip_angle``).
 
-    **Termination**: success, tipped over, or the physics diverged (reported as a tip).
-    **Truncation**: ``max_episode_steps = 1200`` (60 s at the default 20 Hz) in the registration
-    (30 s until the trap was recalibrated: the slip controller now needs 22–28 s).
+    **Termination**: success, tipped over, left the terrain (``info["off_terrain"]``), or the
+    physics diverged (reported as a tip). **Truncation**: ``max_episode_steps = 600`` (30 s at
+    the default 20 Hz) in the registration (1200 while the slip controller crept out over the
+    old belly friction in 22–28 s).
 
     **Task config keys** (besides :class:`~wtim_gym.envs.base.RoverEnv`'s):
     ``firm_soil`` (``"wong_lete_sand"``), ``trap_soil`` (``"lunar_nominal"``: loose regolith,
@@ -84,6 +87,10 @@ class SinkageEscapeEnv(RoverEnv):
     once the slip was relaxed; the trap held it only through the instantaneous law's one-step
     collapse of the soil at spin-up, docs/environments.md), ``trap_length`` (5.0 m; the
     rover starts in its middle, so 2.5 m of trap + ``exit_margin`` to the goal),
+    ``exit_grade`` (1.0 m, at most half the trap_length; 0: an abrupt edge, where the rover's
+    own ruts — each following wheel sinks again from the rut floor, ~2× the front wheels'
+    depth, docs/physics.md — end in a 70–100 mm step on which the belly high-centres every
+    controller),
     ``exit_margin`` (1.0 m), ``start_sinkage`` (0.05 r: the extra depth of the start hole and
     rut below the surface, randomised ±``start_sinkage_jitter`` = 0.03 r per wheel),
     ``start_wall_deg`` (15°: steepest slope of the hole's front wall, a raised-cosine ramp),
@@ -93,12 +100,14 @@ class SinkageEscapeEnv(RoverEnv):
     ``settle_time`` (1.0 s, wheels braked, on the trap soil with n1 = 0; the start holes are
     restored afterwards, so the rover starts at its static sinkage in the designed geometry).
 
-    **Calibration** (``docs/environments.md``, commit 0c14794, Husky, 20 Hz, seeds 0..23):
-    full throttle spins the wheels (mean slip 0.98), the sinkage reaches 0.13 m, the rover
-    bellies out and makes 0.46 m in 30 s (0 % success); the slip-regulated controller of
-    ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in 23 of 24 episodes
-    (24.9 s, 397 J/m). These are figures at ``physics_dt`` = 5 ms: where the chassis drags on
-    the soil they depend on the step (44.8 s at 2.5 ms; the belly contact is explicit).
+    **Calibration** (``docs/environments.md``, commit 4cb087a, Husky, 20 Hz, seeds 0..23):
+    full throttle spins the wheels (mean slip 1.0), the sinkage reaches 0.136 m and the rover
+    makes 0.08 m in 30 s (0 % success; random and push-roll 0 % too); the slip-regulated
+    controller of ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in every
+    episode, in 4.9 s at 197 J/m. Converged in the step: the same from ``physics_dt`` = 0.625
+    to 6.25 ms (the belly's shear is a state stepped implicitly since d63a030, saturated motors
+    are integrated at their limits since 4cb087a; before, the figures depended on the step:
+    docs/environments.md "Physics time step").
     """
 
     @classmethod

@@ -64,11 +64,9 @@ CONTROL_MODES = ("speed", "torque", "current")
 MASS_REFRESH = 0.05
 # the largest physics step validated for the soil coupling [s]: above it the coupling rings on
 # soft soil at low speed (in the trap the explicit lateral forces alternate sign each step;
-# measured on the Husky, docs/environments.md "Physics time step": the slip controller escapes
-# SinkageEscape's first trap in 96 / 96 / 88 / 62 / 4 % of 24 episodes at dt = 2.5 / 5 / 6.25 /
-# 8.3 / 10 ms and reaches SlopeTraversal's goal in 100 / 100 / 83 / 33 / 8 % of 12; on the
-# recalibrated trap 100 / 96 / 96 / 0 % at 2.5 / 5 / 6.25 / 10 ms, whose escape times below 5 ms
-# also depend on dt through the belly's explicit contact)
+# measured on the Husky, docs/environments.md "Physics time step": on the converged trap of
+# 4cb087a the slip controller escapes in 100 % of 24 episodes at dt = 1.25 to 6.25 ms (4.87-4.91
+# s) and 0 % at 10 ms; SlopeTraversal's goal is reached in 100 % at 2.5 and 5 ms, 33 % at 10 ms)
 SOIL_DT_LIMIT = 0.005
 
 
