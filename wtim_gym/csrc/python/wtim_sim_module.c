@@ -1013,7 +1013,8 @@ static void belly_world_inertia(const Coupler* self, const double bq[4], double 
 }
 
 PyDoc_STRVAR(belly_doc,
-             "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]]) -> (points, forces)\n\n"
+             "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]])\n"
+             "    -> (points, forces)\n\n"
              "Soil pressure on the belly sample points for the base's inertial-frame pose and\n"
              "velocity (world frame).  Returns tuples of world points and forces [N] for the\n"
              "points in contact only (empty when the belly is clear of the soil); with\n"
@@ -2117,9 +2118,10 @@ PyDoc_STRVAR(rigid_step_doc,
              "           dt, belly) -> (joint torques, base force, base torque)\n\n"
              "One physics step's soil and motor model of a rigid chassis in one call:\n"
              "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states); if belly is\n"
-             "true and belly_near(base_pos, base_quat), belly(..., False, dt); then drive(joint_states,\n"
-             "commands, mode, dt, base_pos) in its lumped mode, whose result it returns.  A\n"
-             "ValueError of the soil model starts 'soil: ', one of the motor model 'motor: '.");
+             "true and belly_near(base_pos, base_quat), belly(..., False, dt); then\n"
+             "drive(joint_states, commands, mode, dt, base_pos) in its lumped mode, whose result it\n"
+             "returns.  A ValueError of the soil model starts 'soil: ', one of the motor model\n"
+             "'motor: '.");
 
 /* Prefix the pending ValueError's message with `prefix` (other exceptions pass unchanged). */
 static void prefix_value_error(const char* prefix) {

@@ -28,7 +28,7 @@ static int plate_pressure(const wtimGrid* grid, const wtimSoil* soil, double k, 
   vn = v[0] * N[0] + v[1] * N[1] + v[2] * N[2];
   z -= lead * vn;
   if (!(z > 0.0)) return 0;
-  *pr = k * exp(soil->n * log(z)) - damping * vn;
+  *pr = k * (soil->n == 1.0 ? z : exp(soil->n * log(z))) - damping * vn;
   *zout = z;
   return *pr > 0.0 && wtim__finite(*pr);
 }
@@ -220,7 +220,8 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
     /* slopes: dpr/du = -cn N^T (damping, and the depth's change -dt u.N on the stiffness) */
     {
       const double zz = z > PLATE_Z_MIN ? z : PLATE_Z_MIN;
-      cn = damping + dt * soil->n * k * exp((soil->n - 1.0) * log(zz));
+      const double zn1 = soil->n == 1.0 ? 1.0 : exp((soil->n - 1.0) * log(zz)); /* z^(n-1) */
+      cn = damping + dt * soil->n * k * zn1;
       W[13] = cn;
     }
     cap = (soil->c + pr * tphi) * area[i];
