@@ -173,7 +173,7 @@ static int coupler_init(Coupler* self, PyObject* args, PyObject* kw) {
   PyObject *soils, *wheels, *options, *hs, *hs0, *smap = Py_None;
   double mem[4], x0, y0, dx, dy;
   void* tmp = NULL;
-  int cnt, nopt;
+  int nopt;
   wtimError err;
   self->gravity = 9.80665;
   if (!PyArg_ParseTupleAndKeywords(args, kw, "OOO(dddd)OO(dd)(dd)|Od", kwlist, &soils, &wheels,
@@ -1769,12 +1769,11 @@ static double motor_step(Coupler* self, int wi, const double* P, double* S, int 
   const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
   const double visc = P[MP_VISC] * wm;
   const double J = P[MP_J];
-  double vreq, v, i, ts, err, tau_u, D, vlaw;
+  double vreq, v, i, ts, err, tau_u, D;
   int limited = 0; /* the command law's torque was beyond the limits before the implicit step:
                      * +1 above, -1 below */
   motor_law(P, S, mode, cmd, w, &vreq, &err, &tau_u, &D);
   v = vreq;
-  vlaw = vreq;
   if (J > 0.0) {
     double dw, tau;
     double gain;
