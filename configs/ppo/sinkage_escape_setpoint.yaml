@@ -12,7 +12,8 @@
 # On the recalibrated trap (0c14794: the slip controller needs ~25 of the 30 s) w_energy 10, the
 # weight of the first trap, made PPO creep: 0 % escapes at 200 k steps on seeds 0 and 1 (made
 # good 2.6 of 3.5 m). Variant "A" (w_energy 5, log_std_init -0.5, 150k steps) was trained on the
-# first trap only.
+# first trap only. Retrained unchanged on the converged physics of 4cb087a (30 s episodes again):
+# 100 % escapes at 188-190 J/m on seeds 2000..2099 (docs/baselines.md).
 wtim_gym/SinkageEscape-v0:
   n_envs: 2
   n_timesteps: !!float 2e5
