@@ -615,3 +615,36 @@ def test_default_settings_are_valid_for_every_rover(rover):
             env.reset(seed=0)
         finally:
             env.close()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_sinkage_escape_is_a_benchmark_at_the_defaults(seed):
+    """The task's calibration (docs/environments.md, converged in the physics step): full
+    throttle digs in and never leaves its holes; the slip-limiting controller drives out in
+    about 5 s."""
+    from agents.heuristics import make_policy, run_episode
+
+    env = _make("wtim_gym/SinkageEscape-v0")
+    try:
+        slip = run_episode(env, make_policy("slip", env), seed=seed)
+        assert slip["success"] and slip["time"] < 10.0, slip
+        naive = run_episode(env, make_policy("naive", env), seed=seed)
+        assert not naive["success"] and naive["distance_made_good"] < 0.5, naive
+        assert naive["peak_sinkage"] > 2.0 * slip["peak_sinkage"]  # it dug in
+    finally:
+        env.close()
+
+
+def test_slope_traversal_slip_control_saves_energy_at_the_defaults():
+    """SlopeTraversal's calibration: both reach the goal, the slip controller at less energy per
+    metre than full throttle (199 vs 221 J/m over seeds 0..9)."""
+    from agents.heuristics import make_policy, run_episode
+
+    env = _make("wtim_gym/SlopeTraversal-v0")
+    try:
+        slip = run_episode(env, make_policy("slip", env), seed=0)
+        naive = run_episode(env, make_policy("naive", env), seed=0)
+        assert slip["success"] and naive["success"]
+        assert slip["energy_per_metre"] < 0.95 * naive["energy_per_metre"], (slip, naive)
+    finally:
+        env.close()
