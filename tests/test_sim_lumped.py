@@ -130,8 +130,11 @@ def test_rigid_setup_is_validated():
 
 
 def test_rigid_step_names_the_model_that_failed():
-    """Coupler.rigid_step (the lumped step's one C call) prefixes its errors 'soil: ' or
-    'motor: ', and Simulation turns them into the matching SimulationError."""
+    """Coupler.rigid_step (the lumped step's one C call) raises SoilModelError ('soil: ...') or
+    MotorModelError ('motor: ...'), both ValueErrors, and Simulation turns them into the
+    matching SimulationError."""
+    from wtim_gym._wtim_sim import MotorModelError, SoilModelError
+
     from wtim_gym.sim.simulation import SimulationError, _diverged
 
     with warnings.catch_warnings():
@@ -141,11 +144,13 @@ def test_rigid_step_names_the_model_that_failed():
     pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
     lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
     js = p.getJointStates(body, sim._driven, physicsClientId=cid)
-    with pytest.raises(ValueError, match="^soil: joint_states has 3 entries") as e:
+    with pytest.raises(SoilModelError, match="^soil: joint_states has 3 entries") as e:
         c.rigid_step(pos, orn, lin, ang, js[:3], sim._cmd, 0, sim.dt, True)
+    assert isinstance(e.value, ValueError) and not isinstance(e.value, MotorModelError)
     assert "soil model" in str(_diverged(e.value))
-    with pytest.raises(ValueError, match="^motor: commands must be a float64 array") as e:
+    with pytest.raises(MotorModelError, match="^motor: commands must be a float64 array") as e:
         c.rigid_step(pos, orn, lin, ang, js, np.zeros(3), 0, sim.dt, True)
+    assert isinstance(e.value, ValueError) and not isinstance(e.value, SoilModelError)
     assert "motor model" in str(_diverged(e.value))
     p.resetBaseVelocity(body, [float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0], physicsClientId=cid)
     with pytest.raises(SimulationError, match="soil model rejected"):

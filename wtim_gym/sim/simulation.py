@@ -92,10 +92,10 @@ class SimulationError(RuntimeError):
 
 
 def _diverged(exc: ValueError) -> SimulationError:
-    """The SimulationError for a ValueError of ``Coupler.rigid_step`` ("soil: ..." or
-    "motor: ...")."""
-    kind, _, msg = str(exc).partition(": ")
-    what = ("motor model rejected the wheel speeds" if kind == "motor"
+    """The SimulationError for a ValueError of ``Coupler.rigid_step`` (its
+    ``_wtim_sim.MotorModelError`` or ``SoilModelError``, messages "motor: ..." / "soil: ...")."""
+    msg = str(exc).partition(": ")[2]
+    what = ("motor model rejected the wheel speeds" if isinstance(exc, _wtim_sim.MotorModelError)
             else "soil model rejected the wheel state")
     return SimulationError(f"{what} ({msg or exc}); the physics has diverged, reset the "
                            "simulation")

@@ -2119,15 +2119,22 @@ PyDoc_STRVAR(rigid_step_doc,
              "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states); if belly is\n"
              "true and belly_near(base_pos, base_quat), belly(..., False, dt); then\n"
              "drive(joint_states, commands, mode, dt, base_pos) in its lumped mode, whose result it\n"
-             "returns.  A ValueError of the soil model starts 'soil: ', one of the motor model\n"
-             "'motor: '.");
+             "returns.  The soil model's ValueErrors are raised as SoilModelError (message\n"
+             "'soil: ...'), the motor model's as MotorModelError ('motor: ...'), both\n"
+             "subclasses of ValueError.");
 
-/* Prefix the pending ValueError's message with `prefix` (other exceptions pass unchanged). */
-static void prefix_value_error(const char* prefix) {
+/* The module's exceptions for rigid_step's two models (subclasses of ValueError), made in
+ * PyInit__wtim_sim. */
+static PyObject* SoilModelError;
+static PyObject* MotorModelError;
+
+/* Re-raise the pending ValueError as `type` (a subclass of it) with its message prefixed by
+ * `prefix`; other exceptions pass unchanged. */
+static void reraise_as(PyObject* type, const char* prefix) {
   PyObject *ex_type, *ex_value, *ex_tb;
   if (!PyErr_ExceptionMatches(PyExc_ValueError)) return;
   PyErr_Fetch(&ex_type, &ex_value, &ex_tb);
-  PyErr_Format(PyExc_ValueError, "%s%S", prefix, ex_value ? ex_value : Py_None);
+  PyErr_Format(type, "%s%S", prefix, ex_value ? ex_value : Py_None);
   Py_XDECREF(ex_type);
   Py_XDECREF(ex_value);
   Py_XDECREF(ex_tb);
@@ -2165,10 +2172,10 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
     PyObject* dargs[5] = {args[4], args[5], args[6], args[7], args[0]};
     r = coupler_drive(self, dargs, 5);
   }
-  if (!r) prefix_value_error("motor: ");
+  if (!r) reraise_as(MotorModelError, "motor: ");
   return r;
 soil_error:
-  prefix_value_error("soil: ");
+  reraise_as(SoilModelError, "soil: ");
   return NULL;
 }
 
@@ -2308,6 +2315,20 @@ PyMODINIT_FUNC PyInit__wtim_sim(void) {
   Py_INCREF(&CouplerType);
   if (PyModule_AddObject(m, "Coupler", (PyObject*)&CouplerType) < 0) {
     Py_DECREF(&CouplerType);
+    Py_DECREF(m);
+    return NULL;
+  }
+  SoilModelError = PyErr_NewExceptionWithDoc(
+      "_wtim_sim.SoilModelError",
+      "The soil model rejected a wheel or belly state (Coupler.rigid_step).", PyExc_ValueError,
+      NULL);
+  MotorModelError = PyErr_NewExceptionWithDoc(
+      "_wtim_sim.MotorModelError",
+      "The motor model rejected a command or wheel speed (Coupler.rigid_step).",
+      PyExc_ValueError, NULL);
+  if (!SoilModelError || !MotorModelError ||
+      PyModule_AddObjectRef(m, "SoilModelError", SoilModelError) < 0 ||
+      PyModule_AddObjectRef(m, "MotorModelError", MotorModelError) < 0) {
     Py_DECREF(m);
     return NULL;
   }
