@@ -730,6 +730,45 @@ def test_plate_forces(fjs1):
         tm.plate_forces(grid, fjs1, 0.3, 0.0, pos, np.zeros((2, 3)), [0.01])
 
 
+def test_plate_forces_implicit_holds_below_its_bound_and_checks_input():
+    """A 50 kg plate on 4 points of lunar regolith pushed sideways with 100 N (below its
+    friction bound (c A + W tan phi) = 411 N): the implicit step with the shear as a state stops
+    it where the soil's spring carries the push, x = push K / bound, in place (the state)."""
+    from wtim_gym.config import load_soil
+
+    soil = load_soil("lunar_nominal")
+    grid = tm.HeightGrid(np.zeros((3, 3)), -5.0, -5.0, 5.0, 5.0)
+    m, g, push = 50.0, 9.81, 100.0
+    area = np.full(4, 0.1)
+    k = soil.kc / 0.2 + soil.kphi
+    off = np.array([[0.2, 0.1, 0.0], [0.2, -0.1, 0.0], [-0.2, 0.1, 0.0], [-0.2, -0.1, 0.0]])
+    x = np.array([0.0, 0.0, -m * g / (k * area.sum())])
+    v = np.zeros(3)
+    M = np.diag([m, m, m, 1.0, 2.0, 2.0])
+    shear = np.zeros((4, 3))
+    dt = 0.003
+    bound = soil.c * area.sum() + m * g * math.tan(soil.phi)
+    for _ in range(400):
+        f, n = tm.plate_forces_implicit(grid, soil, 0.2, 0.0, 0.05, x + off, np.tile(v, (4, 1)),
+                                        area, x, M, [push, 0.0, -m * g, 0.0, 0.0, 0.0], dt,
+                                        shear)
+        assert n == 4 and f.shape == (4, 3) and np.all(f[:, 2] >= 0.0)
+        v = v + dt * (f.sum(axis=0) + [push, 0.0, -m * g]) / m
+        x = x + dt * v
+    assert abs(v[0]) < 1e-6
+    assert x[0] == pytest.approx(push * soil.K / bound, rel=0.05)
+    assert np.all(shear[:, 0] > 0.0)  # the state was advanced in place
+    args = (grid, soil, 0.2, 0.0, 0.05, x + off, np.zeros((4, 3)), area, x, M, np.zeros(6))
+    with pytest.raises(ValueError, match="dt = 0 s"):
+        tm.plate_forces_implicit(*args, 0.0, shear)
+    with pytest.raises(ValueError, match="shear must be a writeable"):
+        tm.plate_forces_implicit(*args, dt, np.zeros((4, 3), dtype=np.float32))
+    with pytest.raises(ValueError, match="inertia must be"):
+        tm.plate_forces_implicit(*args[:9], np.eye(3), np.zeros(6), dt, shear)
+    with pytest.raises(ValueError, match="shear_time = -1 s"):
+        tm.plate_forces_implicit(grid, soil, 0.2, 0.0, -1.0, *args[5:], dt, shear)
+
+
 def test_readme_python_examples_run(tmp_path, monkeypatch):
     """The README's Python snippets are part of the API contract: they must run."""
     import re

@@ -53,6 +53,7 @@ __all__ = [
     "SoilMemory",
     "deform_grid",
     "plate_forces",
+    "plate_forces_implicit",
     "wheel_forces_batch",
     "steady_state",
     "steady_kinematics",
@@ -1039,7 +1040,9 @@ def plate_forces(
     Point i at ``position[i]`` [m] moving at ``velocity[i]`` [m/s] (Sigma0) stands for ``area[i]``
     [m^2] of a plate of width ``plate_width`` [m]. Below the surface by z it is pushed out with
     Bekker's plate pressure (kc/b + kphi) z^n plus ``damping`` [Pa s/m] times the normal speed
-    (never pulling), and resisted in sliding by at most (c + p tan phi) area.
+    (never pulling), and resisted in sliding by at most (c + p tan phi) area, regularised below
+    1 cm/s (stateless: a body pushed below that bound creeps at 1 cm/s x push / bound; see
+    :func:`plate_forces_implicit` for a shear that holds).
     Returns (world-frame forces (N, 3) [N], number of points in contact).
     """
     if not isinstance(grid, HeightGrid):
@@ -1048,6 +1051,48 @@ def plate_forces(
         raise TypeError(f"soil must be a Soil, got {type(soil).__name__}")
     f, n = _wtim.plate_forces(grid.heights, grid.x0, grid.y0, grid.dx, grid.dy, soil._c,
                               plate_width, damping, position, velocity, area, out)
+    return f, n
+
+
+def plate_forces_implicit(
+    grid: HeightGrid,
+    soil: Soil,
+    plate_width: float,
+    damping: float,
+    shear_time: float,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    area: np.ndarray | Sequence[float],
+    origin: Sequence[float],
+    inertia: np.ndarray,
+    wrench: Sequence[float],
+    dt: float,
+    shear: np.ndarray,
+) -> tuple[np.ndarray, int]:
+    """The plate of :func:`plate_forces` stepped implicitly with the rigid body carrying it, the
+    soil's shear a state (the simulation's belly contact; ``wtim_plate_forces_implicit`` in
+    ``wtim.h``, ``docs/physics.md`` "Belly contact").
+
+    Per point the same pressure, and a shear that holds as well as slides: the soil's shear
+    displacement ``shear[i]`` [m] (Sigma0; zero to start, advanced in place) loads an
+    elastic-perfectly-plastic spring of stiffness (c + p tan phi) area / K with a damper of
+    relaxation time ``shear_time`` [s], capped at (c + p tan phi) area. The forces are those at
+    the end of a step of ``dt`` [s] of the body (linearised backward Euler): ``origin`` [m] is
+    its reference point, ``inertia`` its (6, 6) spatial inertia about it ([[m I, -m [c]x],
+    [m [c]x, I_o]], kg, kg m, kg m^2; Sigma0), ``wrench`` the other forces on it (force [N],
+    torque about origin [N m]; Sigma0); velocities are those of the points now.
+
+    Args:
+        shear: a writeable C-contiguous float64 array (N, 3), the state.
+    Returns (world-frame forces (N, 3) [N], number of points in contact).
+    """
+    if not isinstance(grid, HeightGrid):
+        raise TypeError(f"grid must be a HeightGrid, got {type(grid).__name__}")
+    if not isinstance(soil, Soil):
+        raise TypeError(f"soil must be a Soil, got {type(soil).__name__}")
+    f, n = _wtim.plate_forces_implicit(grid.heights, grid.x0, grid.y0, grid.dx, grid.dy,
+                                       soil._c, plate_width, damping, shear_time, position,
+                                       velocity, area, origin, inertia, wrench, dt, shear)
     return f, n
 
 

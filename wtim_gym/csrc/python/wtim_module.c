@@ -1398,6 +1398,116 @@ done:
   return result;
 }
 
+PyDoc_STRVAR(plate_forces_implicit_doc,
+             "plate_forces_implicit(heights, x0, y0, dx, dy, soil, plate_width, damping, "
+             "shear_time, pos, vel, area, origin, inertia, wrench, dt, shear)\n--\n\n"
+             "wtim_plate_forces_implicit: the plate's forces at the end of a step of dt of the "
+             "rigid body that carries it, with the soil's shear as a state. shear: a writeable "
+             "C-contiguous float64 (N, 3) array, advanced in place. Returns (force (N, 3), "
+             "n_contacts).");
+
+static PyObject* py_plate_forces_implicit(PyObject* self, PyObject* const* args,
+                                          Py_ssize_t nargs) {
+  if (nargs != 17) {
+    PyErr_SetString(PyExc_TypeError, "plate_forces_implicit takes 17 arguments");
+    return NULL;
+  }
+  PyObject *result = NULL, *F = NULL;
+  PyArrayObject *keep = NULL, *area = NULL, *inertia = NULL, *shear = NULL;
+  VecArg pos = {0}, vel = {0};
+  wtimGrid g;
+  wtimSoil soil;
+  double width, damping, shear_time, dt, origin[3], wrench[6], *work = NULL;
+  if (get_grid(args, &g, &keep) < 0) return NULL;
+  if (get_struct(args[5], &soil, sizeof soil, "soil") < 0) goto done;
+  if (get_double(args[6], &width, "plate_width") < 0 ||
+      get_double(args[7], &damping, "damping") < 0 ||
+      get_double(args[8], &shear_time, "shear_time") < 0 || get_double(args[15], &dt, "dt") < 0)
+    goto done;
+  if (!(width > 0.0) || !isfinite(width) || !(damping >= 0.0) || !isfinite(damping) ||
+      !(shear_time >= 0.0) || !isfinite(shear_time) || !(dt > 0.0) || !isfinite(dt)) {
+    format_error(PyExc_ValueError,
+                 "plate_width = %g m must be finite and > 0, damping = %g Pa s/m and shear_time "
+                 "= %g s finite and >= 0, dt = %g s finite and > 0",
+                 width, damping, shear_time, dt);
+    goto done;
+  }
+  pos.a = (PyArrayObject*)PyArray_FROMANY(args[9], NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  if (!pos.a || PyArray_DIM(pos.a, 1) != 3) {
+    PyErr_Clear();
+    PyErr_SetString(PyExc_ValueError, "pos must be a real array of shape (N, 3)");
+    goto done;
+  }
+  npy_intp n = PyArray_DIM(pos.a, 0);
+  if (n > INT32_MAX / WTIM_PLATE_WORK) {
+    PyErr_SetString(PyExc_ValueError, "too many points");
+    goto done;
+  }
+  if (get_rows(args[10], n, 0, &vel, "vel") < 0) goto done;
+  area = (PyArrayObject*)PyArray_FROMANY(args[11], NPY_DOUBLE, 1, 1, NPY_ARRAY_CARRAY_RO);
+  if (!area || PyArray_DIM(area, 0) != n) {
+    PyErr_Clear();
+    PyErr_Format(PyExc_ValueError, "area must be a real array of shape (%zd,)", (Py_ssize_t)n);
+    goto done;
+  }
+  if (get_vec(args[12], origin, 3, "origin") < 0 || get_vec(args[14], wrench, 6, "wrench") < 0)
+    goto done;
+  inertia = (PyArrayObject*)PyArray_FROMANY(args[13], NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  if (!inertia || PyArray_DIM(inertia, 0) != 6 || PyArray_DIM(inertia, 1) != 6) {
+    PyErr_Clear();
+    PyErr_SetString(PyExc_ValueError, "inertia must be a real array of shape (6, 6)");
+    goto done;
+  }
+  {
+    PyArrayObject* sa = (PyArrayObject*)args[16];
+    if (!PyArray_Check(args[16]) || PyArray_TYPE(sa) != NPY_DOUBLE || PyArray_NDIM(sa) != 2 ||
+        PyArray_DIM(sa, 0) != n || PyArray_DIM(sa, 1) != 3 || !PyArray_IS_C_CONTIGUOUS(sa) ||
+        !PyArray_ISWRITEABLE(sa) || !PyArray_ISALIGNED(sa)) {
+      format_error(PyExc_ValueError,
+                   "shear must be a writeable C-contiguous float64 array of shape (%zd, 3)",
+                   (Py_ssize_t)n);
+      goto done;
+    }
+  }
+  shear = (PyArrayObject*)Py_NewRef(args[16]);
+  {
+    npy_intp d2[2] = {n, 3};
+    F = PyArray_ZEROS(2, d2, NPY_DOUBLE, 0);
+    if (!F) goto done;
+  }
+  work = PyMem_Malloc(sizeof(double) * WTIM_PLATE_WORK * (n > 0 ? (size_t)n : 1));
+  if (!work) {
+    PyErr_NoMemory();
+    goto done;
+  }
+  {
+    int c = 0;
+    if (n > 0)
+      c = wtim_plate_forces_implicit(
+          (int)n, &g, &soil, width, damping, shear_time, (const double*)PyArray_DATA(pos.a),
+          (const double*)PyArray_DATA(vel.a), (const double*)PyArray_DATA(area), origin,
+          (const double*)PyArray_DATA(inertia), wrench, dt, (double*)PyArray_DATA(shear), work,
+          (double*)PyArray_DATA((PyArrayObject*)F));
+    if (c < 0) {
+      PyErr_SetString(PyExc_ValueError,
+                      "plate_forces_implicit: invalid input (non-finite origin, inertia or "
+                      "wrench, or a soil with kc/width + kphi <= 0 or n <= 0)");
+      goto done;
+    }
+    result = Py_BuildValue("(Oi)", F, c);
+  }
+done:
+  PyMem_Free(work);
+  Py_XDECREF(F);
+  Py_XDECREF(shear);
+  Py_XDECREF(inertia);
+  Py_XDECREF(area);
+  Py_XDECREF(pos.a);
+  Py_XDECREF(vel.a);
+  Py_XDECREF(keep);
+  return result;
+}
+
 static PyObject* py_set_result_types(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {
   if (nargs < 2 || nargs > 3) {
     PyErr_SetString(PyExc_TypeError, "set_result_types(single_type, batch_type, world_type=None)");
@@ -1461,6 +1571,8 @@ static PyMethodDef methods[] = {
     {"grid_deform", (PyCFunction)(void (*)(void))py_grid_deform, METH_FASTCALL, grid_deform_doc},
     {"plate_forces", (PyCFunction)(void (*)(void))py_plate_forces, METH_FASTCALL,
      plate_forces_doc},
+    {"plate_forces_implicit", (PyCFunction)(void (*)(void))py_plate_forces_implicit,
+     METH_FASTCALL, plate_forces_implicit_doc},
     {"set_result_types", (PyCFunction)(void (*)(void))py_set_result_types, METH_FASTCALL,
      "set_result_types(single_type, batch_type): tuple subclasses used for results."},
     {NULL, NULL, 0, NULL}};
