@@ -341,6 +341,24 @@ static void quat_rotate(const double q[4], const double v[3], double out[3]) {
   out[2] = v[2] + w * tz + (x * ty - y * tx);
 }
 
+/* Add a force f [N] through a point at r from the reference point, and a torque t [N m] (NULL:
+ * none), to the wrench (F, T) about that point. */
+static void wrench_add(double F[3], double T[3], const double r[3], const double f[3],
+                       const double* t) {
+  F[0] += f[0];
+  F[1] += f[1];
+  F[2] += f[2];
+  if (t) {
+    T[0] += r[1] * f[2] - r[2] * f[1] + t[0];
+    T[1] += r[2] * f[0] - r[0] * f[2] + t[1];
+    T[2] += r[0] * f[1] - r[1] * f[0] + t[2];
+  } else {
+    T[0] += r[1] * f[2] - r[2] * f[1];
+    T[1] += r[2] * f[0] - r[0] * f[2];
+    T[2] += r[0] * f[1] - r[1] * f[0];
+  }
+}
+
 static int soil_at(const Coupler* self, double x, double y) {
   int ix, iy;
   if (!self->soil_map) return 0;
@@ -974,12 +992,7 @@ static void belly_other_wrench(const Coupler* self, const double bp[3], const do
     const double* t = self->buf + 15 * self->n + 3 * i;
     const double r[3] = {p[0] - bp[0], p[1] - bp[1], p[2] - bp[2]};
     if (!isfinite(f[0] + f[1] + f[2] + t[0] + t[1] + t[2] + r[0] + r[1] + r[2])) continue;
-    W[0] += f[0];
-    W[1] += f[1];
-    W[2] += f[2];
-    W[3] += r[1] * f[2] - r[2] * f[1] + t[0];
-    W[4] += r[2] * f[0] - r[0] * f[2] + t[1];
-    W[5] += r[0] * f[1] - r[1] * f[0] + t[2];
+    wrench_add(W, W + 3, r, f, t);
   }
 }
 
@@ -1971,12 +1984,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
         return NULL;
       }
       Py_SETREF(((PyTupleObject*)out)->ob_item[k], jt);
-      Fb[0] += ft[0];
-      Fb[1] += ft[1];
-      Fb[2] += ft[2];
-      Tb[0] += r[1] * ft[2] - r[2] * ft[1] + tt[0];
-      Tb[1] += r[2] * ft[0] - r[0] * ft[2] + tt[1];
-      Tb[2] += r[0] * ft[1] - r[1] * ft[0] + tt[2];
+      wrench_add(Fb, Tb, r, ft, tt);
     }
     if (self->belly_fresh) {
       const double* pos = self->belly_buf;
@@ -1985,12 +1993,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
         const double* pf = frc + 3 * i;
         const double r[3] = {pos[3 * i] - com[0], pos[3 * i + 1] - com[1],
                              pos[3 * i + 2] - com[2]};
-        Fb[0] += pf[0];
-        Fb[1] += pf[1];
-        Fb[2] += pf[2];
-        Tb[0] += r[1] * pf[2] - r[2] * pf[1];
-        Tb[1] += r[2] * pf[0] - r[0] * pf[2];
-        Tb[2] += r[0] * pf[1] - r[1] * pf[0];
+        wrench_add(Fb, Tb, r, pf, NULL);
       }
     }
     return Py_BuildValue("(NNN)", out, tuple3(Fb), tuple3(Tb));
