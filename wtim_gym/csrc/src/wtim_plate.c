@@ -13,6 +13,11 @@
 /* Shear deformation modulus K below which the soil spring's stiffness is taken at this [m]. */
 #define PLATE_K_MIN 1e-4
 
+/* The soil's shear deformation modulus K as the plate's shear spring uses it [m]. */
+static double plate_shear_modulus(const wtimSoil* soil) {
+  return soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN;
+}
+
 /* The pressure on a point p moving at v: p = k z^n - damping v.N [Pa] at depth z (along the
  * local unit normal N, written to N) predicted `lead` s ahead along v (0: the present depth);
  * the depth itself to *zout.  Returns 0 where the point is above the surface or the damping
@@ -134,7 +139,7 @@ static void point_rate(const double* dV, const double* r, double* du) {
 static int shear_law(const wtimSoil* soil, double tphi, double pr, double area, double dt,
                      double tau_d, const double* j0, const double* ut, double* ft, double* j1) {
   const double cap = (soil->c + pr * tphi) * area;
-  const double kt = cap / (soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN);
+  const double kt = cap / plate_shear_modulus(soil);
   double jt[3], e[3], en;
   int l;
   for (l = 0; l < 3; l++) {
@@ -177,7 +182,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
     if (!wtim__finite(wrench[j]) || !wtim__finite(origin[j % 3])) return -1;
     b[j] = wrench[j];
   }
-  Kmod = soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN;
+  Kmod = plate_shear_modulus(soil);
   tphi = tan(soil->phi);
   /* pass 1: each point's force at the end of the step with the present velocity (its depth
    * predicted along it), and its slope D against the end-of-step velocity;
@@ -201,7 +206,7 @@ int wtim_plate_forces_implicit(int n, const wtimGrid* grid, const wtimSoil* soil
        * plate's displacement over the soil, the force its share of the pressure), which fades
        * as the point travels on over new soil: gone after a shear modulus K of travel */
       const double un2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-      const double keep = 1.0 - dt * sqrt(un2) / (soil->K > PLATE_K_MIN ? soil->K : PLATE_K_MIN);
+      const double keep = 1.0 - dt * sqrt(un2) / Kmod;
       for (j = 0; j < 3; j++) js[j] = keep > 0.0 && wtim__finite(keep) ? js[j] * keep : 0.0;
       continue;
     }
