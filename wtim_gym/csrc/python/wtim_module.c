@@ -1322,6 +1322,32 @@ done:
   return result;
 }
 
+/* The sample points of a plate (plate_forces, plate_forces_implicit): pos (N, 3), vel (N, 3) and
+ * area (N,) as C-contiguous float64 arrays (new references in *pos, *vel, *area), N at most
+ * max_n.  0, or -1 with a ValueError naming the argument. */
+static int get_plate_points(PyObject* pos_o, PyObject* vel_o, PyObject* area_o, npy_intp max_n,
+                            VecArg* pos, VecArg* vel, PyArrayObject** area, npy_intp* n) {
+  pos->a = (PyArrayObject*)PyArray_FROMANY(pos_o, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
+  if (!pos->a || PyArray_DIM(pos->a, 1) != 3) {
+    PyErr_Clear();
+    PyErr_SetString(PyExc_ValueError, "pos must be a real array of shape (N, 3)");
+    return -1;
+  }
+  *n = PyArray_DIM(pos->a, 0);
+  if (*n > max_n) {
+    PyErr_SetString(PyExc_ValueError, "too many points");
+    return -1;
+  }
+  if (get_rows(vel_o, *n, 0, vel, "vel") < 0) return -1;
+  *area = (PyArrayObject*)PyArray_FROMANY(area_o, NPY_DOUBLE, 1, 1, NPY_ARRAY_CARRAY_RO);
+  if (!*area || PyArray_DIM(*area, 0) != *n) {
+    PyErr_Clear();
+    PyErr_Format(PyExc_ValueError, "area must be a real array of shape (%zd,)", (Py_ssize_t)*n);
+    return -1;
+  }
+  return 0;
+}
+
 PyDoc_STRVAR(plate_forces_doc,
              "plate_forces(heights, x0, y0, dx, dy, soil, plate_width, damping, pos, vel, area, "
              "out)\n--\n\n"
@@ -1348,24 +1374,9 @@ static PyObject* py_plate_forces(PyObject* self, PyObject* const* args, Py_ssize
                     "plate_width must be finite and > 0 m, damping finite and >= 0 Pa s/m");
     goto done;
   }
-  pos.a = (PyArrayObject*)PyArray_FROMANY(args[8], NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
-  if (!pos.a || PyArray_DIM(pos.a, 1) != 3) {
-    PyErr_Clear();
-    PyErr_SetString(PyExc_ValueError, "pos must be a real array of shape (N, 3)");
+  npy_intp n;
+  if (get_plate_points(args[8], args[9], args[10], INT32_MAX, &pos, &vel, &area, &n) < 0)
     goto done;
-  }
-  npy_intp n = PyArray_DIM(pos.a, 0);
-  if (n > INT32_MAX) {
-    PyErr_SetString(PyExc_ValueError, "too many points");
-    goto done;
-  }
-  if (get_rows(args[9], n, 0, &vel, "vel") < 0) goto done;
-  area = (PyArrayObject*)PyArray_FROMANY(args[10], NPY_DOUBLE, 1, 1, NPY_ARRAY_CARRAY_RO);
-  if (!area || PyArray_DIM(area, 0) != n) {
-    PyErr_Clear();
-    PyErr_Format(PyExc_ValueError, "area must be a real array of shape (%zd,)", (Py_ssize_t)n);
-    goto done;
-  }
   if (args[11] == Py_None) {
     npy_intp d2[2] = {n, 3};
     F = PyArray_ZEROS(2, d2, NPY_DOUBLE, 0);
@@ -1432,24 +1443,10 @@ static PyObject* py_plate_forces_implicit(PyObject* self, PyObject* const* args,
                  width, damping, shear_time, dt);
     goto done;
   }
-  pos.a = (PyArrayObject*)PyArray_FROMANY(args[9], NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
-  if (!pos.a || PyArray_DIM(pos.a, 1) != 3) {
-    PyErr_Clear();
-    PyErr_SetString(PyExc_ValueError, "pos must be a real array of shape (N, 3)");
+  npy_intp n;
+  if (get_plate_points(args[9], args[10], args[11], INT32_MAX / WTIM_PLATE_WORK, &pos, &vel,
+                       &area, &n) < 0)
     goto done;
-  }
-  npy_intp n = PyArray_DIM(pos.a, 0);
-  if (n > INT32_MAX / WTIM_PLATE_WORK) {
-    PyErr_SetString(PyExc_ValueError, "too many points");
-    goto done;
-  }
-  if (get_rows(args[10], n, 0, &vel, "vel") < 0) goto done;
-  area = (PyArrayObject*)PyArray_FROMANY(args[11], NPY_DOUBLE, 1, 1, NPY_ARRAY_CARRAY_RO);
-  if (!area || PyArray_DIM(area, 0) != n) {
-    PyErr_Clear();
-    PyErr_Format(PyExc_ValueError, "area must be a real array of shape (%zd,)", (Py_ssize_t)n);
-    goto done;
-  }
   if (get_vec(args[12], origin, 3, "origin") < 0 || get_vec(args[14], wrench, 6, "wrench") < 0)
     goto done;
   inertia = (PyArrayObject*)PyArray_FROMANY(args[13], NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
