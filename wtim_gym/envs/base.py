@@ -24,6 +24,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from wtim_gym.sim.readout import (
+    MOTOR_CURRENT,
+    MOTOR_OMEGA,
+    MOTOR_POWER,
+    MOTOR_TORQUE,
+    MOTOR_VOLTAGE,
+)
 from wtim_gym.sim.simulation import SimulationError, check_gravity, check_slip_sinkage_length
 from wtim_gym.terramechanics import ModelOptions, Soil
 
@@ -358,7 +365,7 @@ class RoverEnv(gym.Env):
         obs[self._obs_attitude_rates] = (snap.rpy[:2] + snap.body_angular_velocity
                                          + snap.body_linear_velocity)
         obs[idx["wheel_speed"]] = snap.wheel_speeds / self._omega_max
-        obs[idx["motor_current"]] = snap.motor[:, 2] / self._current_max
+        obs[idx["motor_current"]] = snap.motor[:, MOTOR_CURRENT] / self._current_max
         obs[idx["prev_action"]] = self._prev_action
         m, pos = snap.matrix, snap.position  # the goal in the body frame: R^T (dx, dy, 0)[:2]
         dx, dy = self.goal[0] - pos[0], self.goal[1] - pos[1]
@@ -402,11 +409,11 @@ class RoverEnv(gym.Env):
             "distance_made_good": made_good,
             "slip": snap.slip,
             "sinkage": snap.sinkage,
-            "motor_current": ms[:, 2],
-            "motor_torque": ms[:, 1],
-            "motor_voltage": ms[:, 3],
-            "motor_power": ms[:, 4],
-            "motor_speed": ms[:, 5],
+            "motor_current": ms[:, MOTOR_CURRENT],
+            "motor_torque": ms[:, MOTOR_TORQUE],
+            "motor_voltage": ms[:, MOTOR_VOLTAGE],
+            "motor_power": ms[:, MOTOR_POWER],
+            "motor_speed": ms[:, MOTOR_OMEGA],
             "is_success": bool(getattr(self, "_success", False)),
             "off_terrain": bool(getattr(self, "_off_terrain", False)),
             "episode_energy": energy,

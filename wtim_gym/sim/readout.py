@@ -23,6 +23,9 @@ __all__ = ["MOTOR_FIELDS", "Snapshot", "WheelReadout", "motor_readout", "read_sn
 #: energy drawn [J], energy returned [J, <= 0].
 MOTOR_FIELDS = ("integrator", "torque", "current", "voltage", "power", "omega_motor",
                 "saturated", "energy_drawn", "energy_returned")
+# their column indices, for the readers that index the array directly (the hot path)
+(MOTOR_INTEGRATOR, MOTOR_TORQUE, MOTOR_CURRENT, MOTOR_VOLTAGE, MOTOR_POWER, MOTOR_OMEGA,
+ MOTOR_SATURATED, MOTOR_ENERGY_DRAWN, MOTOR_ENERGY_RETURNED) = range(len(MOTOR_FIELDS))
 
 
 @dataclass
@@ -99,8 +102,9 @@ class Snapshot(NamedTuple):
 def motor_readout(ms: np.ndarray) -> dict[str, np.ndarray]:
     """The named per-motor quantities of a ``Coupler.motor_state`` array (n, 9): torque [N m],
     current [A], voltage [V], power [W], motor speed [rad/s] (views), saturated (bool)."""
-    return {"torque": ms[:, 1], "current": ms[:, 2], "voltage": ms[:, 3],
-            "power": ms[:, 4], "omega_motor": ms[:, 5], "saturated": ms[:, 6] != 0.0}
+    return {"torque": ms[:, MOTOR_TORQUE], "current": ms[:, MOTOR_CURRENT],
+            "voltage": ms[:, MOTOR_VOLTAGE], "power": ms[:, MOTOR_POWER],
+            "omega_motor": ms[:, MOTOR_OMEGA], "saturated": ms[:, MOTOR_SATURATED] != 0.0}
 
 
 def body_frame(m: tuple[float, ...], v: tuple[float, float, float]) -> tuple[float, float, float]:
@@ -119,7 +123,7 @@ def read_snapshot(p: Any, cid: int, body: int, driven: list[int], coupler: Any,
     lin, ang = p.getBaseVelocity(body, cid)
     joints = p.getJointStates(body, driven, cid)
     m = p.getMatrixFromQuaternion(orn)
-    motor = np.empty((len(driven), 9))
+    motor = np.empty((len(driven), len(MOTOR_FIELDS)))
     coupler.motor_state(motor)
     results = np.empty((n_wheels, 16))
     coupler.results(results)

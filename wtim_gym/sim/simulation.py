@@ -40,7 +40,16 @@ from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
-from wtim_gym.sim.readout import Snapshot, WheelReadout, motor_readout, read_snapshot
+from wtim_gym.sim.readout import (
+    MOTOR_ENERGY_DRAWN,
+    MOTOR_ENERGY_RETURNED,
+    MOTOR_FIELDS,
+    MOTOR_POWER,
+    Snapshot,
+    WheelReadout,
+    motor_readout,
+    read_snapshot,
+)
 from wtim_gym.sim.rover_assets import (
     LoadedRover,
     add_reflected_inertia,
@@ -358,7 +367,7 @@ class Simulation:
             m.ki, m.k_aw, [1.0 if g.feedforward else 0.0 for g in gains],
             self.wheel_axle_inertia, self._driven_pos])
         self._coupler.set_motors(np.ascontiguousarray(params, dtype=np.float64))
-        self._motor_state = np.zeros((m.n, 9))
+        self._motor_state = np.zeros((m.n, len(MOTOR_FIELDS)))
         # the C energy counters (drawn, returned) at the last _sync_power [J]
         self._synced_energy = ([0.0] * m.n, [0.0] * m.n)
         self._path = 0.0
@@ -472,14 +481,15 @@ class Simulation:
         ms = self._motor_state
         self._coupler.motor_state(ms)
         # in scalars over the few motors (numpy's per-call cost dominated an env step)
-        drawn_total, returned_total = ms[:, 7].tolist(), ms[:, 8].tolist()
+        drawn_total = ms[:, MOTOR_ENERGY_DRAWN].tolist()
+        returned_total = ms[:, MOTOR_ENERGY_RETURNED].tolist()
         drawn0, returned0 = self._synced_energy
         drawn = [max(e - e0, 0.0) for e, e0 in zip(drawn_total, drawn0, strict=True)]
         returned = [min(e - e0, 0.0) for e, e0 in zip(returned_total, returned0, strict=True)]
         self._synced_energy = (drawn_total, returned_total)
         z = self._last_base[2]
         self.power.add_energy(drawn, returned, self._path_t, self._path, z - self._path_z0,
-                              power=ms[:, 4].tolist())
+                              power=ms[:, MOTOR_POWER].tolist())
         self._path = 0.0
         self._path_t = 0.0
         self._path_z0 = z
