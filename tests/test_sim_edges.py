@@ -178,3 +178,18 @@ def test_a_step_beyond_the_soil_couplings_validated_range_warns():
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)
         Simulation("husky", t, dt=SOIL_DT_LIMIT).close()
+
+
+def test_nan_velocity_raises_simulation_error_on_an_articulated_rover():
+    """The per-wheel physics step (MER's rocker-bogie, not lumped) turns the soil model's
+    ValueErrors, wheels and belly alike, into SimulationError as the lumped step does."""
+    s = Simulation("mer", Terrain.flat("paper_table6_clay", (8.0, 4.0), 0.05), dt=0.0025)
+    try:
+        assert not s._lumped
+        s.step(20)
+        s.p.resetBaseVelocity(s.rover.body, [math.nan, 0.0, 0.0], [0.0, 0.0, 0.0],
+                              physicsClientId=s.cid)
+        with pytest.raises(SimulationError, match="soil model rejected.*diverged"):
+            s.step(5)
+    finally:
+        s.close()

@@ -100,14 +100,17 @@ class SimulationError(RuntimeError):
     """The physics diverged (non-finite state); the simulation must be reset."""
 
 
-def _diverged(exc: ValueError) -> SimulationError:
-    """The SimulationError for a ValueError of ``Coupler.rigid_step`` (its
-    ``_wtim_sim.MotorModelError`` or ``SoilModelError``, messages "motor: ..." / "soil: ...")."""
-    msg = str(exc).partition(": ")[2]
-    what = ("motor model rejected the wheel speeds" if isinstance(exc, _wtim_sim.MotorModelError)
+def _diverged(exc: ValueError, motor: bool | None = None) -> SimulationError:
+    """The SimulationError for a ValueError of the soil (``motor`` False) or motor (True)
+    model; None: one of ``Coupler.rigid_step``, whose ``_wtim_sim.MotorModelError`` or
+    ``SoilModelError`` says which and whose message starts "motor: " / "soil: "."""
+    text = str(exc)
+    if motor is None:
+        motor = isinstance(exc, _wtim_sim.MotorModelError)
+        text = text.partition(": ")[2] or text
+    what = ("motor model rejected the wheel speeds" if motor
             else "soil model rejected the wheel state")
-    return SimulationError(f"{what} ({msg or exc}); the physics has diverged, reset the "
-                           "simulation")
+    return SimulationError(f"{what} ({text}); the physics has diverged, reset the simulation")
 
 
 class _ReadoutBlock:
@@ -579,26 +582,25 @@ class Simulation:
                 self._mass_countdown = self._mass_every
         states = p.getLinkStates(body, self._wheel_links, computeLinkVelocity=1,
                                  computeForwardKinematics=1, physicsClientId=cid)
-        try:
-            pos, _, _ = coupler.compute(states)  # forces come back from drive()
-        except ValueError as exc:
-            raise SimulationError(f"soil model rejected the wheel state ({exc}); the physics "
-                                  "has diverged, reset the simulation") from None
         wf = p.WORLD_FRAME
         apply_f, apply_t = p.applyExternalForce, p.applyExternalTorque
         base_pos, base_orn = p.getBasePositionAndOrientation(body, physicsClientId=cid)
-        if self.belly_enabled and coupler.belly_near(base_pos, base_orn):
-            lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
-            bpts, bforces = coupler.belly(base_pos, base_orn, lin, ang, True, self.dt)
-            for pt, f in zip(bpts, bforces, strict=True):
-                apply_f(body, -1, f, pt, wf, physicsClientId=cid)
+        try:  # the soil model: the wheels (forces come back from drive()) and the belly
+            pos, _, _ = coupler.compute(states)
+            bpts, bforces = (), ()
+            if self.belly_enabled and coupler.belly_near(base_pos, base_orn):
+                lin, ang = p.getBaseVelocity(body, physicsClientId=cid)
+                bpts, bforces = coupler.belly(base_pos, base_orn, lin, ang, True, self.dt)
+        except ValueError as exc:
+            raise _diverged(exc, motor=False) from None
+        for pt, f in zip(bpts, bforces, strict=True):
+            apply_f(body, -1, f, pt, wf, physicsClientId=cid)
         js = p.getJointStates(body, self._driven, physicsClientId=cid)
         try:
             # the soil forces with the coupled implicit step's corrections
             tau, force, torque = coupler.drive(js, self._cmd, self._mode, self.dt)
         except ValueError as exc:
-            raise SimulationError(f"motor model rejected the wheel speeds ({exc}); the physics "
-                                  "has diverged, reset the simulation") from None
+            raise _diverged(exc, motor=True) from None
         for link, f, pt, t in zip(self._wheel_links, force, pos, torque, strict=True):
             apply_f(body, link, f, pt, wf, physicsClientId=cid)
             apply_t(body, link, t, wf, physicsClientId=cid)
