@@ -15,7 +15,7 @@ from pathlib import Path
 __all__ = ["ROVERS", "rover_urdf", "rover_urdf_text"]
 
 #: Names of the shipped rovers (``wtim_gym/assets/rovers/<name>.urdf``).
-ROVERS: tuple[str, ...] = ("husky", "mer", "ugv8")
+ROVERS: tuple[str, ...] = ("husky", "mer", "mer_inch", "ugv8")
 
 
 def _resource(name: str):

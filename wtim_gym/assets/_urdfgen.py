@@ -205,7 +205,7 @@ def build_urdf(name: str, links: list[Link], joints: list[Joint], comment: str) 
         out.append(f'    <child link="{j.child}"/>')
         out.append(f'    <origin xyz="{_vec(j.xyz)}" rpy="0 0 0"/>')
         out.append(f'    <axis xyz="{_vec(j.axis)}"/>')
-        if j.type == "revolute":
+        if j.type in ("revolute", "prismatic"):
             out.append(f'    <limit lower="{_f(j.lower)}" upper="{_f(j.upper)}" '
                        f'effort="{_f(j.effort)}" velocity="{_f(j.velocity)}"/>')
         elif j.type == "continuous":
@@ -287,8 +287,17 @@ def _rotor_joint(wheel: str, parent: str, xyz) -> Joint:
                  effort=100.0, velocity=1.0e4)
 
 
-def mer() -> tuple[list[Link], list[Joint], str]:
+#: MER with an actuated wheelbase (``mer_inch``, a feasibility prototype for inching): each
+#: rocker's front arm ends in a prismatic slide along the rocker's x axis that carries the front
+#: steering bracket, stroke +-``slide_stroke`` m around MER's 0.55 m, so the front wheel moves
+#: relative to the bogie (the other wheel group). 0.5 kg of the rocker's front arm is the slide
+#: link, so the total mass stays 175.0 kg.
+MER_INCH = dict(slide_stroke=0.15, slide_mass=0.5, slide_effort=5000.0, slide_velocity=0.2)
+
+
+def mer(slides: bool = False) -> tuple[list[Link], list[Joint], str]:
     p = MER
+    q = MER_INCH
     r = p["wheel_radius"]
     zc = p["chassis_centre_z"]                 # base link origin = chassis box centre
     def g2b(x, y, z):                          # ground frame -> base link frame
@@ -307,9 +316,10 @@ def mer() -> tuple[list[Link], list[Joint], str]:
         # rocker link frame at its pivot
         f_rel = front_top - rp
         b_rel = bp - rp
+        front_arm_mass = p["rocker_front_mass"] - (q["slide_mass"] if slides else 0.0)
         links.append(Link(f"{side}_rocker", [
             beam((0, 0.5 * f_rel[1], 0), (f_rel[0], 0.5 * f_rel[1], f_rel[2]),
-                 p["rocker_front_mass"], material="white"),
+                 front_arm_mass, material="white"),
             beam((0, 0.5 * b_rel[1], 0), (b_rel[0], 0.5 * b_rel[1], b_rel[2]),
                  p["rocker_rear_mass"], material="white"),
         ]))
@@ -329,7 +339,17 @@ def mer() -> tuple[list[Link], list[Joint], str]:
                             tuple(b_rel), lower=-p["bogie_limit"], upper=p["bogie_limit"],
                             effort=1000.0, velocity=10.0))
         # steering links (vertical axis through the wheel centre) and wheels
-        for pos, parent, top, origin in (("front", f"{side}_rocker", front_top, rp),
+        front_parent, front_origin = f"{side}_rocker", rp
+        if slides:
+            slide = f"{side}_front_slide"
+            links.append(Link(slide, [Solid("box", (0.20, 0.05, 0.05), q["slide_mass"],
+                                            material="yellow")]))
+            joints.append(Joint(f"{slide}_joint", "prismatic", f"{side}_rocker", slide,
+                                tuple(front_top - rp), axis=(1.0, 0.0, 0.0),
+                                lower=-q["slide_stroke"], upper=q["slide_stroke"],
+                                effort=q["slide_effort"], velocity=q["slide_velocity"]))
+            front_parent, front_origin = slide, front_top
+        for pos, parent, top, origin in (("front", front_parent, front_top, front_origin),
                                          ("rear", f"{side}_bogie", rear_top, bp)):
             steer = f"{side}_{pos}_steer"
             links.append(Link(steer, [Solid("box", (0.05, 0.05, steer_len), p["steer_mass"],
@@ -350,8 +370,15 @@ def mer() -> tuple[list[Link], list[Joint], str]:
                             tuple(m_rel), effort=100.0, velocity=5.0))
         links.append(_rotor(wheel))
         joints.append(_rotor_joint(wheel, f"{side}_bogie", tuple(m_rel)))
+    extra = (" With prismatic slides on the rockers' front arms (actuated wheelbase, +-"
+             f"{q['slide_stroke']:g} m)." if slides else "")
     return links, joints, ("MER-class rocker-bogie rover, 175.0 kg; the rocker differential is a "
-                           "JOINT_GEAR constraint added at load (wtim_gym.sim.rover_assets).")
+                           "JOINT_GEAR constraint added at load (wtim_gym.sim.rover_assets)."
+                           + extra)
+
+
+def mer_inch() -> tuple[list[Link], list[Joint], str]:
+    return mer(slides=True)
 
 
 #: 8WD skid-steer UGV. Wheels: the paper's Table VI (r 0.25 m, b 0.246 m). Everything else is an
@@ -382,7 +409,7 @@ def ugv8() -> tuple[list[Link], list[Joint], str]:
     return links, joints, "8WD skid-steer UGV, 500.0 kg (see configs/rovers/ugv8.yaml)."
 
 
-ROVER_BUILDERS = {"husky": husky, "mer": mer, "ugv8": ugv8}
+ROVER_BUILDERS = {"husky": husky, "mer": mer, "mer_inch": mer_inch, "ugv8": ugv8}
 
 
 def generate(name: str) -> str:

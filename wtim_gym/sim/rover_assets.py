@@ -39,6 +39,7 @@ __all__ = [
     "joint_maps",
     "load_rover",
     "release_joint_motors",
+    "set_slides",
     "set_steering",
     "total_mass",
     "wheel_mobility",
@@ -66,6 +67,8 @@ class LoadedRover:
         rotor_joints: per driven wheel, the joint index of its geared rotor link (empty when
             the config has no ``rotors``: the reflected inertia then goes on the wheel link).
         rotor_constraints: the JOINT_GEAR constraint ids tying each rotor to its wheel.
+        slide_joints: the wheelbase actuators' prismatic joint indices (``cfg.slides``), held
+            by position control like the steering.
     """
 
     body: int
@@ -80,6 +83,7 @@ class LoadedRover:
     physics_client_id: int | None = None
     rotor_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     rotor_constraints: tuple[int, ...] = ()
+    slide_joints: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 def joint_maps(p, body: int, physics_client_id: int | None = None
@@ -244,6 +248,28 @@ def set_steering(p, rover: LoadedRover, angles) -> None:
                                 **kw)
 
 
+def set_slides(p, rover: LoadedRover, positions, velocities=None) -> None:
+    """Position-control the wheelbase slides to ``positions`` [m] (``cfg.slides.joints`` order),
+    clipped to the stroke, with the config's force and rate limits; ``velocities`` [m/s] the
+    target joint velocities (the feed-forward of a ramped target; default 0)."""
+    sl = rover.cfg.slides
+    n = len(rover.slide_joints)
+    if sl is None or n == 0:
+        return
+    x = np.broadcast_to(np.asarray(positions, dtype=float), (n,))
+    v = np.broadcast_to(np.asarray(0.0 if velocities is None else velocities, dtype=float), (n,))
+    if not (np.isfinite(x).all() and np.isfinite(v).all()):
+        raise ValueError("slide positions and velocities must be finite")
+    x = np.clip(x, -sl.limit, sl.limit)
+    v = np.clip(v, -sl.max_rate, sl.max_rate)
+    kw = _kw(rover.physics_client_id)
+    for j, target, vt in zip(rover.slide_joints.tolist(), x.tolist(), v.tolist(), strict=True):
+        p.setJointMotorControl2(rover.body, j, p.POSITION_CONTROL, targetPosition=target,
+                                targetVelocity=vt, force=sl.max_force, maxVelocity=sl.max_rate,
+                                positionGain=sl.position_gain, velocityGain=sl.velocity_gain,
+                                **kw)
+
+
 def load_rover(p, cfg: RoverConfig | str, base_position=None, base_orientation=(0, 0, 0, 1), *,
                physics_client_id: int | None = None, fixed_base: bool = False,
                zero_damping: bool = True, ground_height: float = 0.0) -> LoadedRover:
@@ -270,6 +296,7 @@ def load_rover(p, cfg: RoverConfig | str, base_position=None, base_orientation=(
     joints, links = joint_maps(p, body, physics_client_id)
     missing = [n for w in cfg.wheels for n in (w.joint, w.steer_joint) if n and n not in joints]
     missing += [n for n in cfg.passive_joints if n not in joints]
+    missing += [n for n in (cfg.slides.joints if cfg.slides else ()) if n not in joints]
     missing += [w.link for w in cfg.wheels if w.link not in links]
     if cfg.chassis_link not in links or links[cfg.chassis_link] != -1:
         missing.append(f"{cfg.chassis_link} (as the base link)")
@@ -280,6 +307,8 @@ def load_rover(p, cfg: RoverConfig | str, base_position=None, base_orientation=(
     driven = np.array([joints[w.joint] for w in cfg.driven_wheels], dtype=np.int64)
     steer = np.array([joints[w.steer_joint] for w in cfg.steerable_wheels], dtype=np.int64)
     passive = np.array([joints[j] for j in cfg.passive_joints], dtype=np.int64)
+    slides = np.array([joints[j] for j in (cfg.slides.joints if cfg.slides else ())],
+                      dtype=np.int64)
     if zero_damping:
         for link in range(-1, p.getNumJoints(body, **kw)):
             p.changeDynamics(body, link, linearDamping=0.0, angularDamping=0.0, **kw)
@@ -304,8 +333,9 @@ def load_rover(p, cfg: RoverConfig | str, base_position=None, base_orientation=(
                         wheel_joints=wheel_joints, driven_joints=driven, steer_joints=steer,
                         passive_joints=passive, differential=differential,
                         physics_client_id=physics_client_id, rotor_joints=rotors,
-                        rotor_constraints=gears)
+                        rotor_constraints=gears, slide_joints=slides)
     set_steering(p, rover, 0.0)
+    set_slides(p, rover, 0.0)
     if base_position is None:
         states = p.getLinkStates(body, wheel_joints.tolist(), computeForwardKinematics=1, **kw)
         lowest = min(s[4][2] - w.radius for s, w in zip(states, cfg.wheels, strict=True))
@@ -326,8 +356,8 @@ def constrained_basis(p, rover: LoadedRover) -> tuple[np.ndarray, list[int]]:
     velocities u (the floating base's 6 first, then one per movable joint in index order, as in
     ``calculateMassMatrix`` / ``calculateJacobian``), and the movable joint indices. Couplings:
     each geared rotor turns ``cfg.rotors.gear_ratio`` times its wheel, the rocker differential
-    keeps ``q_a + ratio q_b = 0``, and the position-controlled steering joints are held (their
-    servo is stiff on the time scale of a step)."""
+    keeps ``q_a + ratio q_b = 0``, and the position-controlled steering joints and wheelbase
+    slides are held (their servo is stiff on the time scale of a step)."""
     kw = _kw(rover.physics_client_id)
     body = rover.body
     movable = [j for j in range(p.getNumJoints(body, **kw))
@@ -339,7 +369,8 @@ def constrained_basis(p, rover: LoadedRover) -> tuple[np.ndarray, list[int]]:
     rotor_of = {int(w): int(r) for w, r in zip(rover.driven_joints.tolist(),
                                                 rover.rotor_joints.tolist(), strict=False)}
     k = rover.cfg.rotors.gear_ratio if rover.cfg.rotors is not None else 1.0
-    held = {int(j) for j in rover.steer_joints.tolist()} | set(rotor_of.values())
+    held = ({int(j) for j in rover.steer_joints.tolist()} | set(rotor_of.values())
+            | {int(j) for j in rover.slide_joints.tolist()})
     cols: list[dict[int, float]] = [{i: 1.0} for i in range(base)]
     diff = rover.cfg.differential
     if diff is not None and rover.differential is not None:

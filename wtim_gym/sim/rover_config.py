@@ -29,6 +29,7 @@ __all__ = [
     "DifferentialSpec",
     "RotorSpec",
     "RoverConfig",
+    "SlideSpec",
     "SteeringSpec",
     "WheelSpec",
     "list_rovers",
@@ -135,6 +136,23 @@ class SteeringSpec:
 
 
 @dataclass(frozen=True)
+class SlideSpec:
+    """Position-controlled linear actuators that change the wheelbase (PyBullet POSITION_CONTROL
+    on prismatic joints; ``mer_inch``'s slides on the rockers' front arms).
+
+    Attributes: joints (URDF names of the prismatic joints), max_force [N] (> 0), max_rate [m/s]
+    (> 0), limit [m] (+- stroke, > 0), position_gain and velocity_gain [-] (PyBullet's).
+    """
+
+    joints: tuple[str, ...]
+    max_force: float
+    max_rate: float
+    limit: float
+    position_gain: float = 0.5
+    velocity_gain: float = 1.0
+
+
+@dataclass(frozen=True)
 class DifferentialSpec:
     """Rocker differential as a PyBullet JOINT_GEAR constraint: q_a + ratio * q_b = 0.
 
@@ -193,6 +211,7 @@ class RoverConfig:
         motor: motor + gearbox of each driven wheel.
         speed_loop: PI speed-loop gains of each driven wheel.
         steering: steering actuators, or None.
+        slides: wheelbase actuators (prismatic, position-controlled), or None.
         passive_joints: passive suspension joints (rocker, bogie): motors off, free.
         differential: the rocker differential, or None.
         rotors: motor rotors as geared links (RotorSpec), or None (the reflected inertia is
@@ -211,6 +230,7 @@ class RoverConfig:
     motor: MotorParams
     speed_loop: SpeedLoopGains
     steering: SteeringSpec | None = None
+    slides: SlideSpec | None = None
     passive_joints: tuple[str, ...] = ()
     differential: DifferentialSpec | None = None
     rotors: RotorSpec | None = None
@@ -310,6 +330,25 @@ def _steering(data: Mapping[str, Any], where: str) -> SteeringSpec:
     )
 
 
+def _slides(data: Mapping[str, Any], where: str) -> SlideSpec:
+    data = _mapping(data, where)
+    _keys(data, {"joints", "max_force", "max_rate", "limit", "position_gain", "velocity_gain"},
+          where, {"joints", "max_force", "max_rate", "limit"})
+    joints = data["joints"]
+    if not (isinstance(joints, list | tuple) and joints):
+        raise ValueError(f"{where}.joints: must be a non-empty list of joint names")
+    return SlideSpec(
+        joints=tuple(_text(j, f"{where}.joints[{i}]") for i, j in enumerate(joints)),
+        max_force=_num(data["max_force"], f"{where}.max_force", 0.0, lo_open=True),
+        max_rate=_num(data["max_rate"], f"{where}.max_rate", 0.0, lo_open=True),
+        limit=_num(data["limit"], f"{where}.limit", 0.0, 10.0, lo_open=True),
+        position_gain=_num(data.get("position_gain", 0.5), f"{where}.position_gain", 0.0,
+                           lo_open=True),
+        velocity_gain=_num(data.get("velocity_gain", 1.0), f"{where}.velocity_gain", 0.0,
+                           lo_open=True),
+    )
+
+
 def _differential(data: Mapping[str, Any], where: str) -> DifferentialSpec:
     data = _mapping(data, where)
     _keys(data, {"type", "joints", "ratio", "max_force", "erp"}, where, {"type", "joints"})
@@ -339,7 +378,8 @@ def _rotors(data: Mapping[str, Any], where: str) -> RotorSpec:
 
 _TOP_KEYS = {*_META, "urdf", "chassis_link", "drive", "mass", "geometry", "nominal_speed",
              "avionics_power", "wheel_defaults", "wheels", "motor", "speed_loop", "steering",
-             "suspension", "differential", "rotors", "wheel_config", "physics_dt"}
+             "suspension", "differential", "rotors", "wheel_config", "physics_dt",
+             "slides"}
 _REQUIRED = {"name", "urdf", "chassis_link", "drive", "mass", "nominal_speed", "avionics_power",
              "wheels", "motor", "speed_loop"}
 
@@ -377,6 +417,9 @@ def rover_config_from_mapping(data: Mapping[str, Any], *, src: str = "rover") ->
         steering = _steering(data["steering"], f"{src}.steering")
     if any(w.steerable for w in wheels) and steering is None:
         raise ValueError(f"{src}.steering: required when a wheel has a steer_joint")
+    slides = None
+    if data.get("slides") is not None:
+        slides = _slides(data["slides"], f"{src}.slides")
     passive: tuple[str, ...] = ()
     if data.get("suspension") is not None:
         susp = _mapping(data["suspension"], f"{src}.suspension")
@@ -411,6 +454,7 @@ def rover_config_from_mapping(data: Mapping[str, Any], *, src: str = "rover") ->
         motor=motor_params_from_mapping(data["motor"], src=f"{src}.motor"),
         speed_loop=speed_loop_from_mapping(data["speed_loop"], src=f"{src}.speed_loop"),
         steering=steering,
+        slides=slides,
         passive_joints=passive,
         differential=differential,
         rotors=rotors,

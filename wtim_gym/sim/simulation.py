@@ -56,6 +56,7 @@ from wtim_gym.sim.rover_assets import (
     composite_inertia,
     constrained_basis,
     load_rover,
+    set_slides,
     set_steering,
     wheel_mobility,
 )
@@ -346,7 +347,8 @@ class Simulation:
         rotor links) whose every wheel is driven, hangs on a revolute joint of the base about
         its link's y axis, and has its centre of mass on that axis."""
         p, cid, body, rv = self.p, self.cid, self.rover.body, self.rover
-        if len(rv.passive_joints) or len(rv.steer_joints) or len(rv.rotor_joints):
+        if (len(rv.passive_joints) or len(rv.steer_joints) or len(rv.rotor_joints)
+                or len(rv.slide_joints)):
             return False
         if sorted(self._driven) != sorted(self._wheel_links):
             return False
@@ -490,6 +492,21 @@ class Simulation:
             raise ValueError(f"steering angles must be finite, got {a.tolist()}")
         if n:
             set_steering(self.p, self.rover, a)
+
+    def set_slides(self, positions: Sequence[float] | np.ndarray,
+                   velocities: Sequence[float] | np.ndarray | None = None) -> None:
+        """Targets [m] (and feed-forward speeds [m/s]) of the wheelbase slides (``cfg.slides``,
+        position-controlled prismatic actuators; ``rover="mer_inch"``)."""
+        n = len(self.rover.slide_joints)
+        if n == 0:
+            raise ValueError(f"rover {self.cfg.name!r} has no wheelbase slides")
+        set_slides(self.p, self.rover, positions, velocities)
+
+    def slide_positions(self) -> np.ndarray:
+        """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order)."""
+        js = self.p.getJointStates(self.rover.body, self.rover.slide_joints.tolist(),
+                                   physicsClientId=self.cid)
+        return np.array([s[0] for s in js])
 
     # ---------------------------------------------------------------- stepping
     def step(self, n: int = 1) -> None:
