@@ -21,6 +21,7 @@ linkage nonlinearity, neglected.)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -248,24 +249,27 @@ def set_steering(p, rover: LoadedRover, angles) -> None:
                                 **kw)
 
 
-def set_slides(p, rover: LoadedRover, positions, velocities=None) -> None:
+def set_slides(p, rover: LoadedRover, positions, rate: float | None = None) -> None:
     """Position-control the wheelbase slides to ``positions`` [m] (``cfg.slides.joints`` order),
-    clipped to the stroke, with the config's force and rate limits; ``velocities`` [m/s] the
-    target joint velocities (the feed-forward of a ramped target; default 0)."""
+    clipped to the stroke, with the config's force limit and at most ``rate`` [m/s] (default
+    and cap: the config's ``max_rate``): targeting a stroke's end at a rate makes the slide a
+    rate-limited actuator (PyBullet's maxVelocity caps the servo's speed)."""
     sl = rover.cfg.slides
     n = len(rover.slide_joints)
     if sl is None or n == 0:
         return
     x = np.broadcast_to(np.asarray(positions, dtype=float), (n,))
-    v = np.broadcast_to(np.asarray(0.0 if velocities is None else velocities, dtype=float), (n,))
-    if not (np.isfinite(x).all() and np.isfinite(v).all()):
-        raise ValueError("slide positions and velocities must be finite")
+    if not np.isfinite(x).all():
+        raise ValueError("slide positions must be finite")
+    v = sl.max_rate if rate is None else float(rate)
+    if not (math.isfinite(v) and v > 0.0):
+        raise ValueError(f"slide rate = {rate!r} m/s must be finite and > 0")
+    v = min(v, sl.max_rate)
     x = np.clip(x, -sl.limit, sl.limit)
-    v = np.clip(v, -sl.max_rate, sl.max_rate)
     kw = _kw(rover.physics_client_id)
-    for j, target, vt in zip(rover.slide_joints.tolist(), x.tolist(), v.tolist(), strict=True):
+    for j, target in zip(rover.slide_joints.tolist(), x.tolist(), strict=True):
         p.setJointMotorControl2(rover.body, j, p.POSITION_CONTROL, targetPosition=target,
-                                targetVelocity=vt, force=sl.max_force, maxVelocity=sl.max_rate,
+                                force=sl.max_force, maxVelocity=v,
                                 positionGain=sl.position_gain, velocityGain=sl.velocity_gain,
                                 **kw)
 

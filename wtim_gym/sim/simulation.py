@@ -494,13 +494,13 @@ class Simulation:
             set_steering(self.p, self.rover, a)
 
     def set_slides(self, positions: Sequence[float] | np.ndarray,
-                   velocities: Sequence[float] | np.ndarray | None = None) -> None:
-        """Targets [m] (and feed-forward speeds [m/s]) of the wheelbase slides (``cfg.slides``,
-        position-controlled prismatic actuators; ``rover="mer_inch"``)."""
-        n = len(self.rover.slide_joints)
-        if n == 0:
+                   rate: float | None = None) -> None:
+        """Targets [m] of the wheelbase slides (``cfg.slides``, position-controlled prismatic
+        actuators; ``rover="mer_inch"``), reached at most at ``rate`` [m/s] (default and cap:
+        the config's ``max_rate``)."""
+        if len(self.rover.slide_joints) == 0:
             raise ValueError(f"rover {self.cfg.name!r} has no wheelbase slides")
-        set_slides(self.p, self.rover, positions, velocities)
+        set_slides(self.p, self.rover, positions, rate)
 
     def slide_positions(self) -> np.ndarray:
         """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order)."""
