@@ -167,7 +167,18 @@ def run_episode(env, policy, seed, kind, trace=None):
             row = [sim.time, sim.base_position()[0], *slip.tolist(), *sink.tolist(),
                    info["energy"]]
             if has_slides:
-                row += sim.slide_positions().tolist()
+                js = sim.p.getJointStates(sim.rover.body, sim.rover.slide_joints.tolist(),
+                                          physicsClientId=sim.cid)
+                row += [j[0] for j in js] + [j[3] for j in js]
+            st = sim.p.getLinkStates(sim.rover.body, sim._wheel_links,
+                                     computeForwardKinematics=1, physicsClientId=sim.cid)
+            row += [s_[0][0] for s_ in st]
+            wr = sim.wheels_readout()
+            row += wr.force[:, 0].tolist() + wr.force[:, 2].tolist()
+            row += [1.0 if kind == "inch" and policy.phase == "reach" else 0.0]
+            row += [float(np.asarray(sim.roll_pitch_yaw())[1])]
+            bf = sim._coupler.belly_state()[1].sum(axis=0)
+            row += [float(bf[0]), float(bf[2])]
             trace.append(row)
         if term or trunc:
             break
