@@ -34,3 +34,10 @@ for s in (0.5, 0.9, 0.99):
     st = steady_state(soil, w, load, s)
     print(f"anchor (n = n0) skidding s {s}: DP/W {st.drawbar_pull / load:+.3f} at h "
           f"{1e3 * st.sinkage:.1f} mm (static h {1e3 * st0.sinkage:.1f} mm)")
+
+# anchor dragged backward (locked, vx < 0) at the static sinkage of the n0 soil, in the n1 soil
+# with its relaxed slip ~0 (the n0 soil stands for it): horizontal force / load
+for vx in (-0.0005, -0.002, -0.02):
+    f = wheel_forces(soil, w, st0.sinkage, (vx, 0.0, 0.0), (0.0, 0.0, 0.0))
+    print(f"anchor locked, vx {vx * 1e3:+.1f} mm/s at the static sinkage: Fx/Fz "
+          f"{f.force[0] / f.force[2]:+.3f} (Fz {f.force[2]:.0f} N)")

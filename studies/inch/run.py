@@ -222,9 +222,20 @@ def main(argv=None):
     ap.add_argument("--no-short", action="store_true", help="do not start from SHORT_TRAP")
     ap.add_argument("--set", nargs="*", default=[], help="env kwargs key=json")
     ap.add_argument("--trace", default=None, help="npz path prefix for per-step traces")
+    ap.add_argument("--trap-phi", type=float, default=None, help="trap soil friction [deg]")
+    ap.add_argument("--trap-k-scale", type=float, default=1.0, help="trap soil kc, kphi x")
     a = ap.parse_args(argv)
     kw = {} if a.no_short else dict(SHORT_TRAP)
     kw.update(parse_set(a.set))
+    if a.trap_phi is not None or a.trap_k_scale != 1.0:
+        import dataclasses
+
+        from wtim_gym.envs.base import _soil
+        base = _soil(kw.get("trap_soil", "lunar_nominal"))
+        ch = dict(kc=base.kc * a.trap_k_scale, kphi=base.kphi * a.trap_k_scale)
+        if a.trap_phi is not None:
+            ch["phi"] = math.radians(a.trap_phi)
+        kw["trap_soil"] = dataclasses.replace(base, name=f"{base.name} (study)", **ch)
     env = gym.make("wtim_gym/SinkageEscape-v0", rover=a.rover, max_episode_steps=a.steps, **kw)
     if a.policy == "const":
         class P:
@@ -249,7 +260,7 @@ def main(argv=None):
             np.save(f"{a.trace}_seed{s}.npy", np.array(tr))
         print(json.dumps(r), flush=True)
         res.append(r)
-    summ = dict(policy=a.policy, rover=a.rover, env=kw, args={k: v for k, v in vars(a).items()
+    summ = dict(policy=a.policy, rover=a.rover, env={k: str(v) for k, v in kw.items()}, args={k: v for k, v in vars(a).items()
                                                               if k not in ("set",)},
                 success=f"{sum(r['success'] for r in res)}/{len(res)}",
                 time=round(float(np.mean([r["time"] for r in res])), 2),
