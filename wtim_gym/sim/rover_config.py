@@ -33,6 +33,7 @@ __all__ = [
     "SteeringSpec",
     "WheelSpec",
     "list_rovers",
+    "load_rover_mapping",
     "load_rover_config",
     "rover_config_from_mapping",
     "rover_config_path",
@@ -496,9 +497,44 @@ def rover_config_path(name_or_path: str | os.PathLike[str]) -> Path:
     return p
 
 
-def load_rover_config(name_or_path: str | os.PathLike[str]) -> RoverConfig:
-    """Load and validate ``configs/rovers/<name>.yaml`` (or a YAML file path)."""
+def _extend(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` updated by ``update``: mappings merged key by key (recursively), everything else
+    (numbers, text, lists such as ``wheels``) replaced."""
+    out = dict(base)
+    for k, v in update.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping):
+            out[k] = _extend(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def load_rover_mapping(name_or_path: str | os.PathLike[str],
+                       _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The raw mapping of a rover file, with ``extends: <rover>`` resolved: a file that extends
+    another (``mer_inch`` extends ``mer``) holds only what differs, merged over the other's
+    mapping by :func:`_extend` (``extends`` names a rover of ``configs/rovers`` or a path
+    relative to the file)."""
     from wtim_gym.config import load_yaml
 
     path = rover_config_path(name_or_path)
-    return rover_config_from_mapping(load_yaml(path), src=str(path))
+    data = load_yaml(path)
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path}: a rover file must be a mapping, got {type(data).__name__}")
+    data = dict(data)
+    parent = data.pop("extends", None)
+    if parent is None:
+        return data
+    parent = _text(parent, f"{path}.extends")
+    if str(path) in _seen:
+        raise ValueError(f"{path}.extends: circular ({' -> '.join((*_seen, str(path)))})")
+    if parent.endswith((".yaml", ".yml")):
+        parent = str(path.parent / parent)
+    return _extend(load_rover_mapping(parent, (*_seen, str(path))), data)
+
+
+def load_rover_config(name_or_path: str | os.PathLike[str]) -> RoverConfig:
+    """Load and validate ``configs/rovers/<name>.yaml`` (or a YAML file path); a file may
+    ``extends:`` another rover (:func:`load_rover_mapping`)."""
+    path = rover_config_path(name_or_path)
+    return rover_config_from_mapping(load_rover_mapping(path), src=str(path))
