@@ -33,6 +33,9 @@ Policies (``make_policy`` names):
   middle and rear wheel groups (MER); on a 4-wheel rover the groups are front and rear.
 * ``switchback`` — :class:`SwitchbackPolicy`: the slip controller driving switchbacks up a
   slope (legs at ``angle`` to the goal bearing, sides changed every ``leg`` m).
+* ``inch`` — :class:`InchingPolicy`: inching with an actuated wheelbase (``rover="mer_inch"``:
+  the front wheels on slides); one group is braked as an anchor while the slides move the
+  other, rolling, group.
 
 Command line (``python -m agents.heuristics`` or ``python agents/heuristics.py``)::
 
@@ -61,6 +64,8 @@ __all__ = [
     "RandomPolicy",
     "SlipControlPolicy",
     "PushRollPolicy",
+    "SwitchbackPolicy",
+    "InchingPolicy",
     "POLICIES",
     "make_policy",
     "run_episode",
@@ -77,6 +82,7 @@ class Policy:
         self.action_space = env.action_space
         self.n_drive = int(u.n_drive)
         self.n_steer = int(u.n_steer)
+        self.n_slide = int(getattr(u, "n_slide", 0))
         self.index = u.obs_index()
         self.control = u.config["control"]
         self.control_period = 1.0 / float(u.config["control_rate"])
@@ -100,11 +106,17 @@ class Policy:
         return self.act(obs, info)
 
     # helpers
-    def _action(self, drive: np.ndarray, steer: np.ndarray | float = 0.0) -> np.ndarray:
-        a = np.zeros(self.n_drive + self.n_steer, dtype=np.float32)
-        a[: self.n_drive] = np.clip(drive, -1.0, 1.0)
+    def _action(self, drive: np.ndarray, steer: np.ndarray | float = 0.0,
+                slide: np.ndarray | float = 0.0) -> np.ndarray:
+        """The env's action: drive, steering and (for a rover with wheelbase slides) slide
+        targets, each in normalised units; slides default to the stroke's middle."""
+        nd, ns = self.n_drive, self.n_drive + self.n_steer
+        a = np.zeros(ns + self.n_slide, dtype=np.float32)
+        a[:nd] = np.clip(drive, -1.0, 1.0)
         if self.n_steer:
-            a[self.n_drive:] = np.clip(steer, -1.0, 1.0)
+            a[nd:ns] = np.clip(steer, -1.0, 1.0)
+        if self.n_slide:
+            a[ns:] = np.clip(slide, -1.0, 1.0)
         return a
 
 
@@ -385,6 +397,82 @@ class PushRollPolicy(Policy):
         return self._action(drive, steer)
 
 
+class InchingPolicy(Policy):
+    r"""Inching with an actuated wheelbase (``rover="mer_inch"``: each rocker's front arm ends
+    in a slide that moves the front wheel ±stroke relative to the bogie wheels).
+
+    Two strokes alternate:
+
+    * ``reach``: the bogie wheels (middle and rear) are braked (speed command 0: their motor
+      loops hold them, an anchor) while the slides extend to ``+reach`` × stroke; the front
+      wheels roll at ``roll`` × the slides' rate / r, so they move at near-zero slip;
+    * ``pull``: the front wheels are braked while the slides retract to ``-reach`` × stroke,
+      pulling the chassis and the bogies forward; the bogie wheels roll at the same speed.
+
+    A stroke ends when every slide is within ``tol`` [m] of its end, or after ``timeout`` ×
+    the stroke's nominal time (an anchor that slips or a roller that is held). The slides move
+    at their actuators' rate limit (``slides.max_rate`` of the rover file, 5 cm/s for
+    ``mer_inch``), so a full cycle advances the rover by up to 2 × reach × stroke at that
+    speed: half of MER's nominal 5 cm/s on average, with no wheel ever spinning in the soil.
+    Steering (the corner wheels) towards the goal as in :class:`PushRollPolicy`.
+
+    Reads the observation's ``slide`` entries (positions / stroke) and ``goal``; needs speed
+    control (braking is a speed command of 0) and a rover with slides (``ValueError``
+    otherwise). Orton, "Inching locomotion for planetary rover mobility", CMU-RI-TR-19-41
+    (2019): inching beats rolling in loose soil once slip exceeds about 20 %.
+    """
+
+    def __init__(self, env: Any, reach: float = 1.0, roll: float = 1.0, tol: float = 0.002,
+                 timeout: float = 3.0, k_steer_angle: float = 1.5) -> None:
+        super().__init__(env)
+        u = env.unwrapped
+        if self.n_slide == 0:
+            raise ValueError(f"InchingPolicy needs a rover with wheelbase slides (rover = "
+                             f"{u.rover_cfg.name!r} has none; use rover='mer_inch')")
+        if self.control != "speed":
+            raise ValueError(f"InchingPolicy needs control='speed' (braking is a speed "
+                             f"command of 0), got control={self.control!r}")
+        for name, v, lo, hi in (("reach", reach, 0.0, 1.0), ("roll", roll, 0.0, 5.0),
+                                ("timeout", timeout, 1.0, 100.0)):
+            if not (math.isfinite(v) and lo < v <= hi):
+                raise ValueError(f"{name} = {v!r} is invalid: must be in ({lo:g}, {hi:g}]")
+        sl = u.rover_cfg.slides
+        if not (math.isfinite(tol) and 0.0 < tol < reach * sl.limit):
+            raise ValueError(f"tol = {tol!r} m is invalid: must be in (0, reach x stroke = "
+                             f"{reach * sl.limit:g})")
+        self.reach, self.roll, self.tol, self.k_steer_angle = reach, roll, tol, k_steer_angle
+        self.stroke, self.rate = float(sl.limit), float(sl.max_rate)
+        self.timeout = timeout * 2.0 * reach * self.stroke / self.rate
+        self.front = self.group == "front"
+        self.reset()
+
+    def reset(self) -> None:
+        self.phase = "reach"
+        self.t_phase = 0.0
+        self.strokes = 0  # completed strokes in the episode
+
+    def act(self, obs, info=None):
+        obs = np.asarray(obs, dtype=float)
+        x = obs[self.index["slide"]] * self.stroke
+        target = self.reach * self.stroke * (1.0 if self.phase == "reach" else -1.0)
+        if np.all(np.abs(x - target) <= self.tol) or self.t_phase >= self.timeout:
+            self.phase = "pull" if self.phase == "reach" else "reach"
+            self.t_phase = 0.0
+            self.strokes += 1
+            target = -target
+        self.t_phase += self.control_period
+        rolling = ~self.front if self.phase == "pull" else self.front
+        w = self.roll * self.rate / self.radius
+        drive = np.where(rolling, w / self.omega_nom, 0.0)
+        steer = 0.0
+        if self.n_steer:
+            gx, gy = obs[self.index["goal"]]
+            bearing = math.atan2(gy, gx) if math.hypot(gx, gy) > 1e-6 else 0.0
+            ang = np.clip(self.k_steer_angle * bearing, -math.radians(30), math.radians(30))
+            steer = np.where(self.steer_group == "rear", -1.0, 1.0) * ang / math.radians(30.0)
+        return self._action(drive, steer, target / self.stroke)
+
+
 POLICIES: dict[str, type[Policy]] = {
     "naive": ConstantPolicy,
     "constant": ConstantPolicy,
@@ -392,13 +480,14 @@ POLICIES: dict[str, type[Policy]] = {
     "slip": SlipControlPolicy,
     "pushroll": PushRollPolicy,
     "switchback": SwitchbackPolicy,
+    "inch": InchingPolicy,
 }
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
     """A heuristic policy by name (``naive``, ``constant``, ``random``, ``slip``,
-    ``pushroll``, ``switchback``) for ``env`` (a Gymnasium env, wrapped or not); kwargs go to
-    its class."""
+    ``pushroll``, ``switchback``, ``inch``) for ``env`` (a Gymnasium env, wrapped or not);
+    kwargs go to its class."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; choose from {sorted(POLICIES)}")
     return POLICIES[name](env, **kwargs)
@@ -498,7 +587,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--policy", default="slip", choices=sorted(POLICIES))
     ap.add_argument("--episodes", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--rover", default=None, help="husky, mer or ugv8 (env config key)")
+    ap.add_argument("--rover", default=None, help="husky, mer, mer_inch or ugv8 (env config key)")
     ap.add_argument("--config", default=None, help="configs/envs name or YAML path")
     ap.add_argument("--set", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                     help="env config overrides (JSON values; dotted keys for sub-dicts)")

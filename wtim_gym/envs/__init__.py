@@ -6,6 +6,7 @@ id                                        class                                 
 ``wtim_gym/SinkageEscape-v0``             :class:`.SinkageEscapeEnv`             600
 ``wtim_gym/SlopeTraversal-v0``            :class:`.SlopeTraversalEnv`            600
 ``wtim_gym/TractionControl-v0``           :class:`.TractionControlEnv`           1000
+``wtim_gym/SinkageEscapeInching-v0``      :class:`.SinkageEscapeInchingEnv`      3600
 ========================================  =====================================  ==================
 
 The environment modules (and pybullet) are imported only when an environment is made.
@@ -17,6 +18,9 @@ ENVS: dict[str, tuple[str, int]] = {
     "wtim_gym/SinkageEscape-v0": ("wtim_gym.envs.sinkage_escape:SinkageEscapeEnv", 600),
     "wtim_gym/SlopeTraversal-v0": ("wtim_gym.envs.slope_traversal:SlopeTraversalEnv", 600),
     "wtim_gym/TractionControl-v0": ("wtim_gym.envs.traction_control:TractionControlEnv", 1000),
+    # MER with an actuated wheelbase (mer_inch) in a trap that holds every rolling policy
+    "wtim_gym/SinkageEscapeInching-v0": (
+        "wtim_gym.envs.sinkage_escape_inching:SinkageEscapeInchingEnv", 3600),
 }
 
 

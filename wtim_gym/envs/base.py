@@ -41,9 +41,12 @@ OBSERVATION_SETS = ("proprioceptive", "privileged")
 # soil continues as the edge's surface, which is not the designed task
 OFF_TERRAIN_MARGIN = 0.5
 CONTROL_MODES = ("speed", "torque")
+# the core's upper bound on the sinkage exponent n + n1 |s| (at |s| = 1)
+MAX_SINKAGE_EXPONENT = 3.0
 
 #: Multiplicative ranges of the soil parameters randomised per episode when
-#: ``domain_randomization`` is on (uniform in [lo, hi] × the nominal value; phi additive in rad).
+#: ``domain_randomization`` is on (uniform in [lo, hi] × the nominal value; phi additive in rad,
+#: then clipped to [0.05, 1.3] rad; n clipped to 3 − n1, the core's bound on Ding's n + n1|s|).
 DEFAULT_DR_RANGES: dict[str, tuple[float, float]] = {
     "c": (0.7, 1.3),
     "phi": (-0.05, 0.05),
@@ -100,7 +103,8 @@ class RoverEnv(gym.Env):
     ====================  ======================  ==============================================
     key                   default                 meaning
     ====================  ======================  ==============================================
-    rover                 ``"husky"``             ``husky``, ``mer`` or ``ugv8`` (configs/rovers)
+    rover                 ``"husky"``             ``husky``, ``mer``, ``mer_inch`` or ``ugv8``
+                                                  (configs/rovers)
     control               ``"speed"``             ``speed``: action → wheel speed commands (PI);
                                                   ``torque``: action → wheel torque commands
     control_rate          20.0                    agent decisions per simulated second [Hz]
@@ -111,7 +115,8 @@ class RoverEnv(gym.Env):
     gravity               9.80665                 [m/s²] (Mars 3.721, Moon 1.62)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
     domain_randomization  False                   randomise the soils per episode
-    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive)
+    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive;
+                                                  φ clipped to [0.05, 1.3], n to 3 − n1)
     reward                task-specific           reward weights (each term is in ``info``)
     soil_options          {}                      ModelOptions keyword arguments for the core
     slip_sinkage_length   1.0                     [wheel radii] travel over which the slip in
@@ -180,8 +185,11 @@ class RoverEnv(gym.Env):
         self.options = ModelOptions(**self.config["soil_options"])
         n_drive = len(self.rover_cfg.driven_wheels)
         n_steer = len(self.rover_cfg.steerable_wheels)
-        self.n_drive, self.n_steer = n_drive, n_steer
-        self.action_space = spaces.Box(-1.0, 1.0, (n_drive + n_steer,), np.float32)
+        slides = self.rover_cfg.slides
+        n_slide = len(slides.joints) if slides is not None else 0
+        self.n_drive, self.n_steer, self.n_slide = n_drive, n_steer, n_slide
+        self._slide_limit = slides.limit if slides is not None else 1.0
+        self.action_space = spaces.Box(-1.0, 1.0, (n_drive + n_steer + n_slide,), np.float32)
         self._obs_dim = self._observation_size()
         self._obs_slices = self.obs_index()
         idx = self._obs_slices
@@ -192,7 +200,7 @@ class RoverEnv(gym.Env):
         self._wheel_radii = np.array([ws.radius for ws in self.rover_cfg.wheels])
         self.observation_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float64)
         self.sim = None
-        self._prev_action = np.zeros(n_drive + n_steer)
+        self._prev_action = np.zeros(n_drive + n_steer + n_slide)
         self._steer_limit = math.radians(30.0)
         self._omega_max = self.rover_cfg.nominal_wheel_speed
         from wtim_gym.sim.motor import MotorBank
@@ -253,6 +261,8 @@ class RoverEnv(gym.Env):
                 val = getattr(s, k)
                 kw[k] = val + rng.uniform(lo, hi) if k == "phi" else val * rng.uniform(lo, hi)
             kw["phi"] = min(max(kw.get("phi", s.phi), 0.05), 1.3)
+            if "n" in kw:  # the core's range of Ding's exponent at full slip: n + n1 <= 3
+                kw["n"] = min(kw["n"], MAX_SINKAGE_EXPONENT - s.n1)
             out.append(dataclasses.replace(s, **kw))
         return out
 
@@ -330,13 +340,17 @@ class RoverEnv(gym.Env):
             self.sim.set_wheel_commands(drive * self._omega_max)
         else:
             self.sim.set_wheel_commands(drive * self._torque_max)
+        ns = self.n_drive + self.n_steer
         if self.n_steer:
-            self.sim.set_steering(a[self.n_drive:] * self._steer_limit)
+            self.sim.set_steering(a[self.n_drive:ns] * self._steer_limit)
+        if self.n_slide:  # position targets, reached at the actuators' own rate limit
+            self.sim.set_slides(a[ns:] * self._slide_limit)
 
     # ------------------------------------------------------------------ observation
     def _observation_size(self) -> int:
         n_w = len(self.rover_cfg.wheels)
-        n = 2 + 3 + 3 + self.n_drive + self.n_drive + (self.n_drive + self.n_steer) + 2
+        n = (2 + 3 + 3 + self.n_drive + self.n_drive + (self.n_drive + self.n_steer + self.n_slide)
+             + 2 + self.n_slide)
         if self.config["observation"] == "privileged":
             n += 2 * n_w + 6
         return n
@@ -345,13 +359,17 @@ class RoverEnv(gym.Env):
         """Slices of the observation vector by name (for scripted controllers and analysis).
 
         Keys: ``roll_pitch``, ``ang_vel``, ``lin_vel`` (body frame), ``wheel_speed`` (/ ω_nom),
-        ``motor_current`` (/ I_max), ``prev_action``, ``goal``; with ``"privileged"`` also
+        ``motor_current`` (/ I_max), ``prev_action``, ``goal``, and for a rover with wheelbase
+        slides (``mer_inch``) ``slide`` (their positions / stroke); with ``"privileged"`` also
         ``slip``, ``sinkage`` (/ r) and ``soil``; tasks may add keys (TractionControl:
         ``target_speed``).
         """
-        nd, na, nw = self.n_drive, self.n_drive + self.n_steer, len(self.rover_cfg.wheels)
+        nd, nw = self.n_drive, len(self.rover_cfg.wheels)
+        na = self.n_drive + self.n_steer + self.n_slide
         sizes = [("roll_pitch", 2), ("ang_vel", 3), ("lin_vel", 3), ("wheel_speed", nd),
                  ("motor_current", nd), ("prev_action", na), ("goal", 2)]
+        if self.n_slide:
+            sizes.append(("slide", self.n_slide))
         if self.config["observation"] == "privileged":
             sizes += [("slip", nw), ("sinkage", nw), ("soil", 6)]
         out, i = {}, 0
@@ -376,6 +394,8 @@ class RoverEnv(gym.Env):
         g = idx["goal"].start
         obs[g] = m[0] * dx + m[3] * dy
         obs[g + 1] = m[1] * dx + m[4] * dy
+        if self.n_slide:
+            obs[idx["slide"]] = snap.slide_positions / self._slide_limit
         if self.config["observation"] == "privileged":
             s = sim.terrain.soil_at(pos[0], pos[1])
             obs[idx["slip"]] = snap.slip
@@ -426,6 +446,8 @@ class RoverEnv(gym.Env):
                                                    * made_good) if moved else math.inf,
             "time": sim.time,
         })
+        if self.n_slide:
+            info["slide_position"] = snap.slide_positions
         return info
 
     # ------------------------------------------------------------------ render / close

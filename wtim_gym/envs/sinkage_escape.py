@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, RoverEnv, _soil
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
 
@@ -49,21 +49,26 @@ class SinkageEscapeEnv(RoverEnv):
     throttle digs the rover deeper (the MER experience at Troy and Purgatory); slip-aware
     driving climbs out. Calibrated for the Husky, whose torque-limited wheels spin up at full
     throttle; MER's speed-looped wheels follow the same slip and sinkage path at any command
-    in this rate-independent soil, so the task does not separate policies for MER
-    (``docs/environments.md``).
+    in this rate-independent soil, so the task does not separate speed policies for MER. For the
+    6-wheel rover the gait is what separates them: ``configs/envs/sinkage_escape_mer_inch.yaml``
+    is a trap for MER with an actuated wheelbase (``rover="mer_inch"``) that holds it under
+    full throttle and under slip control, and out of which inching
+    (``agents.heuristics.InchingPolicy``) climbs (``docs/environments.md``).
 
     **Goal and success.** The base's centre of mass reaches ``x >= goal_x`` (firm ground,
     ``exit_margin`` m beyond the trench): ``terminated = True, info["is_success"] = True``.
 
-    **Action** (``Box(-1, 1, (n_drive + n_steer,))``): per driven wheel a speed command
-    ``a · ω_nom`` [rad/s] (``control="speed"``, ω_nom the rover's nominal wheel speed) or a
-    torque command ``a · τ_max`` [N m] (``control="torque"``); then per steerable wheel (MER) a
-    steering angle ``a · 30°``.
+    **Action** (``Box(-1, 1, (n_drive + n_steer + n_slide,))``): per driven wheel a speed
+    command ``a · ω_nom`` [rad/s] (``control="speed"``, ω_nom the rover's nominal wheel speed)
+    or a torque command ``a · τ_max`` [N m] (``control="torque"``); then per steerable wheel
+    (MER) a steering angle ``a · 30°``; then per wheelbase slide (``mer_inch`` only) a position
+    target ``a · stroke`` [m] (±0.15 m, reached at the slide's rate limit, 5 cm/s).
 
     **Observation** (``Box(-inf, inf)``, float64), ``"proprioceptive"``:
     roll, pitch [rad] (2) · body angular rate [rad/s] (3) · body linear velocity [m/s] (3) ·
     driven wheel speeds / ω_nom (n_drive) · motor currents / I_max (n_drive) · previous action
-    (n_act) · goal position in the body frame [m] (2). ``"privileged"`` adds per wheel the true
+    (n_act) · goal position in the body frame [m] (2) · for ``mer_inch`` the slide positions /
+    stroke (n_slide). ``"privileged"`` adds per wheel the true
     slip ratio and sinkage / r (2 n_wheels), and the soil under the base: c [kPa], φ [rad], n,
     log10 kφ, signed log10(1 + |kc|), K [cm] (6).
 
@@ -152,6 +157,11 @@ class SinkageEscapeEnv(RoverEnv):
         n1 = c["trap_n1"]
         if not (isinstance(n1, int | float) and 0.0 <= n1 <= 5.0):
             raise ValueError(f"trap_n1 = {n1!r} is invalid: must be in [0, 5]")
+        n0 = _soil(c["trap_soil"]).n
+        if n0 + n1 > MAX_SINKAGE_EXPONENT:
+            raise ValueError(f"trap_n1 = {n1!r} is invalid for trap_soil {c['trap_soil']!r} "
+                             f"(n = {n0:g}): n + trap_n1 must be <= {MAX_SINKAGE_EXPONENT:g}, "
+                             f"so trap_n1 in [0, {MAX_SINKAGE_EXPONENT - n0:g}]")
 
     def _make_terrain(self) -> Terrain:
         c = self.config

@@ -55,6 +55,10 @@ class WheelReadout:
                    soil_index=r[:, 13].astype(np.int64), clearance=r[:, 15])
 
 
+_NO_SLIDES = np.zeros(0)
+_NO_SLIDES.flags.writeable = False
+
+
 class Snapshot(NamedTuple):
     """The rover's state after the last physics step (one Bullet read; see the module doc).
 
@@ -73,6 +77,7 @@ class Snapshot(NamedTuple):
     wheel_speeds: np.ndarray                            #: driven joints' speeds (nd,) [rad/s]
     motor: np.ndarray                                   #: (nd, 9), columns MOTOR_FIELDS
     results: np.ndarray                                 #: (n, 16), Coupler.results' layout
+    slide_positions: np.ndarray = _NO_SLIDES            #: wheelbase slides (ns,) [m]
 
     @property
     def rotation(self) -> np.ndarray:
@@ -116,9 +121,10 @@ def body_frame(m: tuple[float, ...], v: tuple[float, float, float]) -> tuple[flo
 
 
 def read_snapshot(p: Any, cid: int, body: int, driven: list[int], coupler: Any,
-                  n_wheels: int) -> Snapshot:
+                  n_wheels: int, slides: list[int] | None = None) -> Snapshot:
     """Read a :class:`Snapshot` of ``body`` in Bullet client ``cid`` (pybullet module ``p``),
-    its driven joints ``driven`` and the ``_wtim_sim.Coupler``'s last results."""
+    its driven joints ``driven``, its wheelbase slide joints ``slides`` (if any) and the
+    ``_wtim_sim.Coupler``'s last results."""
     pos, orn = p.getBasePositionAndOrientation(body, cid)
     lin, ang = p.getBaseVelocity(body, cid)
     joints = p.getJointStates(body, driven, cid)
@@ -127,5 +133,8 @@ def read_snapshot(p: Any, cid: int, body: int, driven: list[int], coupler: Any,
     coupler.motor_state(motor)
     results = np.empty((n_wheels, 16))
     coupler.results(results)
+    slide = (np.array([s[0] for s in p.getJointStates(body, slides, cid)]) if slides
+             else _NO_SLIDES)
     return Snapshot(pos, orn, m, p.getEulerFromQuaternion(orn), lin, ang, body_frame(m, lin),
-                    body_frame(m, ang), np.array([s[1] for s in joints]), motor, results)
+                    body_frame(m, ang), np.array([s[1] for s in joints]), motor, results,
+                    slide)

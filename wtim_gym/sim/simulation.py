@@ -134,7 +134,8 @@ class Simulation:
     """A rover on deformable WTIM soil in its own PyBullet client.
 
     Args:
-        rover: a ``configs/rovers`` name (``"husky"``, ``"mer"``, ``"ugv8"``) or a RoverConfig.
+        rover: a ``configs/rovers`` name (``"husky"``, ``"mer"``, ``"mer_inch"``, ``"ugv8"``) or
+            a RoverConfig.
         terrain: the Terrain (shared, modified in place by the soil memory); default: 20 m of flat
             ``wong_lete_sand``.
         options: WTIM model options (default ModelOptions()).
@@ -218,6 +219,7 @@ class Simulation:
             self._coupler.set_translation(np.full(n_w, self.cfg.mass / n_w))
         self._wheel_links = [int(j) for j in self.rover.wheel_joints]
         self._driven = [int(j) for j in self.rover.driven_joints]
+        self._slides = [int(j) for j in self.rover.slide_joints]
         self._driven_pos = [self._wheel_links.index(j) for j in self._driven]
         self._setup_motors()
         self._lumped = self._can_lump()
@@ -498,9 +500,13 @@ class Simulation:
         """Targets [m] of the wheelbase slides (``cfg.slides``, position-controlled prismatic
         actuators; ``rover="mer_inch"``), reached at most at ``rate`` [m/s] (default and cap:
         the config's ``max_rate``)."""
-        if len(self.rover.slide_joints) == 0:
+        n = len(self.rover.slide_joints)
+        if n == 0:
             raise ValueError(f"rover {self.cfg.name!r} has no wheelbase slides")
-        set_slides(self.p, self.rover, positions, rate)
+        x = np.asarray(positions, dtype=float)
+        if x.shape not in ((n,), ()):
+            raise ValueError(f"slide positions must have shape ({n},), got {x.shape}")
+        set_slides(self.p, self.rover, x, rate)
 
     def slide_positions(self) -> np.ndarray:
         """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order)."""
@@ -699,7 +705,7 @@ class Simulation:
         snap = self._snap
         if snap is None:
             snap = read_snapshot(self.p, self.cid, self.rover.body, self._driven, self._coupler,
-                                 len(self._wheel_links))
+                                 len(self._wheel_links), self._slides)
             if self._memo_on:
                 self._snap = snap
         return snap
