@@ -181,11 +181,17 @@ def test_the_env_exposes_the_slides():
         assert idx["prev_action"].stop - idx["prev_action"].start == 12
         obs, info = env.reset(seed=0)
         assert obs[idx["slide"]] == pytest.approx([0.0, 0.0], abs=1e-3)
+        assert info["slide_work"] == 0.0  # zeroed after the settling
+        for _ in range(5):  # slides held: they do no work
+            obs, _, _, _, info = env.step(np.zeros(12, dtype=np.float32))
+        assert info["slide_work"] < 1e-3
         a = np.zeros(12, dtype=np.float32)
         a[10:] = (1.0, -1.0)  # targets +-stroke, reached at the 5 cm/s limit
         for _ in range(20):  # 1 s
             obs, _, _, _, info = env.step(a)
         assert info["slide_position"] == pytest.approx([0.05, -0.05], abs=3e-3)
+        # pushing the front wheels through the soil (and pulling the chassis) takes work
+        assert info["slide_work"] > 1.0
         assert obs[idx["slide"]] == pytest.approx([1 / 3, -1 / 3], abs=0.02)
         assert obs[idx["prev_action"]][10:] == pytest.approx([1.0, -1.0])
         assert env.observation_space.contains(obs)
@@ -201,7 +207,7 @@ def test_rovers_without_slides_keep_their_spaces():
         assert "slide" not in env.unwrapped.obs_index()
         _, info = env.reset(seed=0)
         _, _, _, _, info = env.step(np.zeros(10, dtype=np.float32))
-        assert "slide_position" not in info
+        assert "slide_position" not in info and "slide_work" not in info
     finally:
         env.close()
 

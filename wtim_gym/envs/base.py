@@ -138,7 +138,10 @@ class RoverEnv(gym.Env):
     terrain's edge: the episode terminates, never a success), ``time`` [s], and the episode
     totals so far ``episode_energy`` [J],
     ``episode_energy_per_metre`` [J/m] and ``episode_cost_of_transport`` [-] (inf until the
-    rover has made good > 1 µm; at the last step they are the episode's totals).
+    rover has made good > 1 µm; at the last step they are the episode's totals). For a rover
+    with wheelbase slides (``mer_inch``) also ``slide_position`` [m] and ``slide_work`` [J]
+    (the slides' cumulative mechanical work, positive part of force × speed; not in ``energy``,
+    which is the wheel motors' electrical energy: the slides have no motor model).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -448,6 +451,7 @@ class RoverEnv(gym.Env):
         })
         if self.n_slide:
             info["slide_position"] = snap.slide_positions
+            info["slide_work"] = sim.slide_work
         return info
 
     # ------------------------------------------------------------------ render / close

@@ -234,6 +234,9 @@ class Simulation:
         self._heightfield_dirty = False
         self.time = 0.0
         self.dug_volume = 0.0
+        #: mechanical work of the wheelbase slides' servos [J]: the positive part of force x
+        #: velocity, summed each physics step (not in ``power``: the slides have no motor model)
+        self.slide_work = 0.0
         self._last_base = self.base_position()
         self._check_stability()
 
@@ -528,10 +531,11 @@ class Simulation:
         self._sync_power()
 
     def reset_meters(self) -> None:
-        """Restart the energy and odometry counters from the present state: the PowerMeter is
-        zeroed and the path length and climb are measured from the present pose (e.g. after an
-        environment has settled the rover into its start pose)."""
+        """Restart the energy and odometry counters from the present state: the PowerMeter and
+        :attr:`slide_work` are zeroed and the path length and climb are measured from the
+        present pose (e.g. after an environment has settled the rover into its start pose)."""
         self.power.reset()
+        self.slide_work = 0.0
         self._last_base = self.base_position()
         self._path, self._path_t, self._path_z0 = 0.0, 0.0, self._last_base[2]
 
@@ -684,6 +688,11 @@ class Simulation:
         p.setJointMotorControlArray(body, self._driven, p.TORQUE_CONTROL, forces=tau,
                                     physicsClientId=cid)
         p.stepSimulation(physicsClientId=cid)
+        if self._slides:
+            for s in p.getJointStates(body, self._slides, physicsClientId=cid):
+                w = s[3] * s[1] * self.dt  # the servo's force [N] x speed [m/s] over the step
+                if w > 0.0:
+                    self.slide_work += w
         self._after_step(base_pos)
 
     def _after_step(self, base_pos: Sequence[float]) -> None:
