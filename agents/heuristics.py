@@ -343,7 +343,8 @@ class PushRollPolicy(Policy):
     Measured here it does not beat rolling (SinkageEscape: 0 % for the Husky and for MER in a
     shortened trap, where rolling escapes): the gait gains where an actuator moves one group
     relative to the other, and neither rover has one, so the braked group is dragged at slip -1
-    instead of anchoring (``docs/environments.md``). It is kept as a baseline and a template.
+    instead of anchoring (``docs/environments.md``). With the actuator (``rover="mer_inch"``)
+    the gait is :class:`InchingPolicy`. This one is kept as a baseline and a template.
 
     If ``switch_slip`` is set, the gait rolls normally (slip-regulated through an internal
     :class:`SlipControlPolicy`) while the estimated slip stays below it and inches otherwise.

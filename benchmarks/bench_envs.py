@@ -2,8 +2,8 @@
 
 Run:  python benchmarks/bench_envs.py [--quick] [--steps 600] [--repeats 3] [--env Traction]
 
-For each registered environment, with its default settings (Husky, 20 Hz, physics_dt 5 ms) and
-uniformly random actions:
+For each registered environment, with its default settings (20 Hz; the Husky at 5 ms, and for
+SinkageEscapeInching-v0 the 6-wheel mer_inch at its 1.25 ms) and uniformly random actions:
 
 * **single**: one ``gym.make`` env (with its registered wrappers), ``env.step`` timed;
 * **sync N** (N = 2, 4): ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")``, env
@@ -196,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
         frame_skip = probe.unwrapped.frame_skip
         physics_dt = probe.unwrapped.config["physics_dt"]
         rover = probe.unwrapped.config["rover"]
+        n_wheels = len(probe.unwrapped.rover_cfg.wheels)
         probe.close()
         bare = min(bench_bare(env_id, args.bare_steps, args.seed) for _ in range(args.repeats))
         bare_env_step = frame_skip * bare
@@ -217,12 +218,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{physics_dt / bare:>7.0f} "
               f"{1e3 * bare_env_step:>8.3f} {1.0:>7.1f}   ({rover}, frame_skip {frame_skip} x "
               f"{1e6 * bare:.1f} us stepSimulation)")
-        summary.append((name, sps, single["rtf"]))
+        summary.append((name, sps, single["rtf"], rover, n_wheels))
     print(f"\ntargets (single process, default settings): >= {TARGET_STEPS:.0f} env steps/s at "
           f">= 10 Hz, RTF >= {TARGET_RTF:.0f}")
-    for name, sps, rtf in summary:
+    for name, sps, rtf, rover, n_wheels in summary:
         ok = sps >= TARGET_STEPS and rtf >= TARGET_RTF
-        print(f"  {name:<26} {sps:>7.0f} steps/s  RTF {rtf:>6.1f}  {'met' if ok else 'NOT met'}")
+        verdict = ("met" if ok else "NOT met") if n_wheels == 4 else \
+            f"(no target: {rover} has {n_wheels} wheels; the targets are for a 4-wheel rover)"
+        print(f"  {name:<26} {sps:>7.0f} steps/s  RTF {rtf:>6.1f}  {verdict}")
     return 0
 
 

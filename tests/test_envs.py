@@ -697,7 +697,7 @@ def _path_in_distance(env: gym.Env, command: float, distance: float, seed: int =
 
 
 def test_mer_in_the_trap_traces_the_same_path_at_any_wheel_speed():
-    """Why no speed policy can free MER where full throttle fails (docs/environments.md): the
+    """Why no constant command frees MER where full throttle fails (docs/environments.md): the
     soil model is rate-independent and MER's 1500:1 speed-looped wheels turn at the command
     whatever the load, so at half the command MER takes twice the time along the same path:
     the same slip and sinkage at each distance made good. Measured (shortened trap, Mars, seed

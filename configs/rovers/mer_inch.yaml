@@ -18,9 +18,10 @@ notes: >
   implicit step holds them like the steering servos (rover_assets.constrained_basis).
 urdf: mer_inch
 # the environments' default physics step [s]: braked wheels anchoring a slide's stroke hold at
-# 1.25 ms (anchor creep 2-7 mm per stroke in SinkageEscapeInching-v0's trap, as at 0.3125 ms);
-# at MER's 2.5 ms their shear rings and the two front anchors slide back 0.2-0.3 m per pull
-# stroke (docs/environments.md)
+# 1.25 ms as at 0.3125 ms (creep per stroke in a lunar trap at phi 30 deg, g 9.81: reach <= 7 mm,
+# pull 5-67 mm against 5-55 mm); at MER's 2.5 ms their shear rings and the two front anchors
+# slide back 0.2-0.3 m per pull stroke and SinkageEscapeInching-v0's inching fails
+# (docs/environments.md)
 physics_dt: 0.00125
 mass:
   rocker: 6.0               # each side, with its front slide (0.5 kg)

@@ -48,12 +48,12 @@ class SinkageEscapeEnv(RoverEnv):
     ``memory.dig_slip0`` threshold excavate their patch and throw the spoil back, so full
     throttle digs the rover deeper (the MER experience at Troy and Purgatory); slip-aware
     driving climbs out. Calibrated for the Husky, whose torque-limited wheels spin up at full
-    throttle; MER's speed-looped wheels follow the same slip and sinkage path at any command
-    in this rate-independent soil, so the task does not separate speed policies for MER. For the
-    6-wheel rover the gait is what separates them: ``configs/envs/sinkage_escape_mer_inch.yaml``
-    is a trap for MER with an actuated wheelbase (``rover="mer_inch"``) that holds it under
-    full throttle and under slip control, and out of which inching
-    (``agents.heuristics.InchingPolicy``) climbs (``docs/environments.md``).
+    throttle; MER's speed-looped wheels follow the same slip and sinkage path at any constant
+    command in this rate-independent soil, and the task is not calibrated for MER. For the
+    6-wheel rover a gait separates the policies: ``configs/envs/sinkage_escape_mer_inch.yaml``
+    is a trap for MER with an actuated wheelbase (``rover="mer_inch"``) in which full throttle
+    digs in and out of which inching (``agents.heuristics.InchingPolicy``) climbs
+    (``docs/environments.md``).
 
     **Goal and success.** The base's centre of mass reaches ``x >= goal_x`` (firm ground,
     ``exit_margin`` m beyond the trench): ``terminated = True, info["is_success"] = True``.

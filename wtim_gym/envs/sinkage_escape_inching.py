@@ -10,17 +10,21 @@ __all__ = ["SinkageEscapeInchingEnv"]
 
 
 class SinkageEscapeInchingEnv(SinkageEscapeEnv):
-    r"""Escape by gait: ``rover="mer_inch"`` in a trap that rolling cannot leave
+    r"""Escape by gait: ``rover="mer_inch"`` in a trap where full throttle digs in
     (``wtim_gym/SinkageEscapeInching-v0``).
 
     :class:`~wtim_gym.envs.sinkage_escape.SinkageEscapeEnv` with other defaults: the rover is
     MER with a slide on each rocker's front arm (``configs/rovers/mer_inch.yaml``: the front
     wheels move ±0.15 m relative to the bogie wheels at up to 5 cm/s), the trap is shorter
     and softer. MER's 1500:1 speed-looped wheels turn at their command whatever the load, so in
-    this rate-independent soil every speed policy follows full throttle's slip and sinkage path
-    (``docs/environments.md``): in the trap below they spin in place (slip ~1) and sink to the
-    axle. What gets the rover out is a gait: braking one wheel group as an anchor while the
-    slides move the other group at zero slip (inching, ``agents.heuristics.InchingPolicy``).
+    this rate-independent soil every constant command follows full throttle's slip and sinkage
+    path (``docs/environments.md``): in the trap below they spin in place (slip ~1) and sink to
+    the axle; the slip controller creeps, slowly and at a high cost (its figures are not
+    converged in the step: it stays in at 1.25 ms and gets out of half the episodes at
+    0.3125 ms).
+    What gets the rover out in every episode is a gait: braking one wheel group as an anchor
+    while the slides move the other group at zero slip (inching,
+    ``agents.heuristics.InchingPolicy``).
 
     **Scenario, goal, reward, termination**: as SinkageEscape-v0's, with these defaults:
     ``rover = "mer_inch"``, ``trap_n1 = 2.0`` (Ding's n = n0 + n1·|s| of the trap soil,
@@ -37,8 +41,10 @@ class SinkageEscapeInchingEnv(SinkageEscapeEnv):
     **Observation**: SinkageEscape-v0's, with ``prev_action`` of 12 entries and the slide
     positions / 0.15 m (2, ``obs_index()["slide"]``). ``info`` adds ``slide_position`` [m].
 
-    **Baselines** (``docs/environments.md``, seeds 0..7): full throttle and the slip
-    controller stay in the trap; inching escapes. Every key of the parent can be overridden.
+    **Baselines** (``docs/environments.md``, seeds 0..7 at 1.25 ms): full throttle 0 % (0.29
+    m made good, slip 0.95), the slip controller 0 % (0.61 m; at 0.3125 ms 4 of 8 in 90-142 s
+    at ~2,400 J/m), inching 100 % (77.9 s, 895 J/m). Every key of
+    the parent can be overridden.
     """
 
     @classmethod

@@ -27,7 +27,8 @@ class TractionControlEnv(RoverEnv):
     (50 s at the default 20 Hz; the course takes 40 s at the target speed).
 
     **Action**: per driven wheel a torque ``a · τ_max`` [N m] (or a speed with
-    ``control="speed"``). **Observation**: as the other tasks, plus the target speed [m/s] (1).
+    ``control="speed"``), then steering (MER) and slide targets (``mer_inch``) as in
+    SinkageEscape-v0. **Observation**: as the other tasks, plus the target speed [m/s] (1).
 
     **Reward** (each term in ``info["reward_<term>"]``):
     ``speed`` = ``−w_speed · (v_x − v_target)² · Δt`` [(m/s)² s] (body-frame forward speed,
