@@ -106,6 +106,21 @@ class Policy:
         return self.act(obs, info)
 
     # helpers
+    def _goal_steering(self, gain: float, bearing: float) -> np.ndarray | float:
+        """Steering actions (normalised) that turn towards a goal at ``bearing`` [rad, body
+        frame]: ``gain`` × bearing, within ±30°, front wheels one way and rear the other (turn
+        in place about the middle); 0 for a rover without steering."""
+        if not self.n_steer:
+            return 0.0
+        lim = math.radians(30.0)
+        ang = float(np.clip(gain * bearing, -lim, lim))
+        return np.where(self.steer_group == "rear", -1.0, 1.0) * ang / lim
+
+    def _goal_bearing(self, obs: np.ndarray) -> float:
+        """Bearing of the goal in the body frame [rad] from the observation (0 at the goal)."""
+        gx, gy = obs[self.index["goal"]]
+        return math.atan2(gy, gx) if math.hypot(gx, gy) > 1e-6 else 0.0
+
     def _action(self, drive: np.ndarray, steer: np.ndarray | float = 0.0,
                 slide: np.ndarray | float = 0.0) -> np.ndarray:
         """The env's action: drive, steering and (for a rover with wheelbase slides) slide
@@ -227,8 +242,7 @@ class SlipControlPolicy(Policy):
         s_hat = (vw_mean - vx) / max(abs(vw_mean), abs(vx), self.v_eps)
         s_hat = float(np.clip(s_hat, -1.0, 1.0))
         self.slip_estimate = s_hat
-        gx, gy = obs[ix["goal"]]
-        bearing = math.atan2(gy, gx) if math.hypot(gx, gy) > 1e-6 else 0.0
+        bearing = self._goal_bearing(obs)
         if "target_speed" in ix:
             v_ref = float(obs[ix["target_speed"]][0])
         else:
@@ -257,12 +271,8 @@ class SlipControlPolicy(Policy):
 
     def _command(self, vw: np.ndarray, omega: np.ndarray, bearing: float,
                  backoff: bool = False) -> np.ndarray:
-        steer = 0.0
-        if self.n_steer:
-            ang = np.clip(self.k_steer_angle * bearing, -math.radians(30), math.radians(30))
-            sign = np.where(self.steer_group == "rear", -1.0, 1.0)
-            steer = sign * ang / math.radians(30.0)
-        elif not backoff:
+        steer = self._goal_steering(self.k_steer_angle, bearing)
+        if not self.n_steer and not backoff:
             diff = float(np.clip(self.k_steer * bearing, -self.max_diff, self.max_diff))
             vw = vw * (1.0 - self.side * diff)
         omega_ref = vw / self.radius
@@ -387,12 +397,7 @@ class PushRollPolicy(Policy):
         drive = np.full(self.n_drive, self.roll if ph == "roll" else self.push)
         if ph != "roll":
             drive[self.group == ph.split("_")[1]] = 0.0
-        steer = 0.0
-        if self.n_steer:
-            gx, gy = obs[self.index["goal"]]
-            bearing = math.atan2(gy, gx) if math.hypot(gx, gy) > 1e-6 else 0.0
-            ang = np.clip(self.k_steer_angle * bearing, -math.radians(30), math.radians(30))
-            steer = np.where(self.steer_group == "rear", -1.0, 1.0) * ang / math.radians(30.0)
+        steer = self._goal_steering(self.k_steer_angle, self._goal_bearing(obs))
         if self.control == "torque":
             drive = drive * 1.0  # fractions of τ_max: braked group gets 0 torque (free)
         return self._action(drive, steer)
@@ -465,12 +470,7 @@ class InchingPolicy(Policy):
         rolling = ~self.front if self.phase == "pull" else self.front
         w = self.roll * self.rate / self.radius
         drive = np.where(rolling, w / self.omega_nom, 0.0)
-        steer = 0.0
-        if self.n_steer:
-            gx, gy = obs[self.index["goal"]]
-            bearing = math.atan2(gy, gx) if math.hypot(gx, gy) > 1e-6 else 0.0
-            ang = np.clip(self.k_steer_angle * bearing, -math.radians(30), math.radians(30))
-            steer = np.where(self.steer_group == "rear", -1.0, 1.0) * ang / math.radians(30.0)
+        steer = self._goal_steering(self.k_steer_angle, self._goal_bearing(obs))
         return self._action(drive, steer, target / self.stroke)
 
 
