@@ -33,7 +33,9 @@ beside the model) is run through the matching policy on the plain environment. A
 given as ``label=spec``. Every policy exposes ``act(obs, info) -> action`` and ``reset()``.
 
 Metrics per episode (JSON keys): ``success``, ``return``, ``steps``, ``time`` [s] (simulated),
-``time_to_goal`` [s] (success only), ``energy`` [J] (propulsion energy drawn from the bus),
+``time_to_goal`` [s] (success only; ``info["time"]`` at success, so with a task's settling
+before the first step: SinkageEscape's 1 s, which ``agents.heuristics`` leaves out),
+``energy`` [J] (propulsion energy drawn from the bus),
 ``distance_made_good`` [m], ``energy_per_metre`` [J/m] (energy / distance made good, None if
 the rover made < 5 cm), ``cost_of_transport`` [-], ``mean_slip`` / ``peak_slip`` (|slip| over
 wheels and steps), ``peak_sinkage`` [m], ``peak_current`` [A] (max |I| over motors and steps),

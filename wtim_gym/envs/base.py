@@ -135,7 +135,9 @@ class RoverEnv(gym.Env):
     surface), per motor ``motor_current`` [A], ``motor_torque`` [N m, wheel side],
     ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor side],
     ``is_success``, ``off_terrain`` (the base came within ``OFF_TERRAIN_MARGIN`` = 0.5 m of the
-    terrain's edge: the episode terminates, never a success), ``time`` [s], and the episode
+    terrain's edge: the episode terminates, never a success), ``time`` [s] (the simulation
+    clock; it includes a task's settling before the first step: SinkageEscape's 1 s), and the
+    episode
     totals so far ``episode_energy`` [J],
     ``episode_energy_per_metre`` [J/m] and ``episode_cost_of_transport`` [-] (inf until the
     rover has made good > 1 µm; at the last step they are the episode's totals). For a rover
