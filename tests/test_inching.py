@@ -167,6 +167,7 @@ def test_slide_commands_are_validated():
     try:
         with pytest.raises(ValueError, match="no wheelbase slides"):
             husky.set_slides([0.0])
+        assert husky.slide_positions().shape == (0,) and husky.slide_work == 0.0
     finally:
         husky.close()
 

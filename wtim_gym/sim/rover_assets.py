@@ -258,7 +258,10 @@ def set_slides(p, rover: LoadedRover, positions, rate: float | None = None) -> N
     n = len(rover.slide_joints)
     if sl is None or n == 0:
         return
-    x = np.broadcast_to(np.asarray(positions, dtype=float), (n,))
+    x = np.asarray(positions, dtype=float)
+    if x.shape not in ((n,), ()):
+        raise ValueError(f"slide positions must have shape ({n},) or be a scalar, got {x.shape}")
+    x = np.broadcast_to(x, (n,))
     if not np.isfinite(x).all():
         raise ValueError("slide positions must be finite")
     v = sl.max_rate if rate is None else float(rate)

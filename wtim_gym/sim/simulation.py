@@ -512,9 +512,11 @@ class Simulation:
         set_slides(self.p, self.rover, x, rate)
 
     def slide_positions(self) -> np.ndarray:
-        """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order)."""
-        js = self.p.getJointStates(self.rover.body, self.rover.slide_joints.tolist(),
-                                   physicsClientId=self.cid)
+        """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order; empty for a rover
+        without slides)."""
+        if not self._slides:
+            return np.zeros(0)
+        js = self.p.getJointStates(self.rover.body, self._slides, physicsClientId=self.cid)
         return np.array([s[0] for s in js])
 
     # ---------------------------------------------------------------- stepping
