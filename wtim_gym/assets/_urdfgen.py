@@ -9,8 +9,8 @@ parallel-axis theorem, never typed in by hand. Regenerate after changing a numbe
 
 ``tests/test_rover_assets.py`` checks that the committed files equal the generator's output.
 
-Conventions of all three rovers
--------------------------------
+Conventions of all the rovers
+-----------------------------
 * Base link frame: x forward, y left, z up; the base link origin is the geometric centre of the
   wheel contact patch rectangle lifted to axle height (for the rocker-bogie: see :func:`mer`).
 * Every wheel joint is ``continuous`` with axis ``0 1 0``: the axle is the wheel link's y axis
