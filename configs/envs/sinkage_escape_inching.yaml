@@ -5,8 +5,8 @@
 name: sinkage_escape_inching
 env_id: wtim_gym/SinkageEscapeInching-v0
 description: >-
-  MER with an actuated wheelbase (mer_inch) dug into a soft, short lunar-soil trap that holds it
-  under every rolling policy; inching gets it out.
+  MER with an actuated wheelbase (mer_inch) dug into a soft, short lunar-soil trap in which full
+  throttle digs in; inching gets it out every time.
 rover: mer_inch
 physics_dt: null          # s; null: the rover's (mer_inch: 1.25 ms)
 trap_soil: lunar_nominal

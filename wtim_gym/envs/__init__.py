@@ -18,7 +18,7 @@ ENVS: dict[str, tuple[str, int]] = {
     "wtim_gym/SinkageEscape-v0": ("wtim_gym.envs.sinkage_escape:SinkageEscapeEnv", 600),
     "wtim_gym/SlopeTraversal-v0": ("wtim_gym.envs.slope_traversal:SlopeTraversalEnv", 600),
     "wtim_gym/TractionControl-v0": ("wtim_gym.envs.traction_control:TractionControlEnv", 1000),
-    # MER with an actuated wheelbase (mer_inch) in a trap that holds every rolling policy
+    # MER with an actuated wheelbase (mer_inch) in a trap where full throttle digs in
     "wtim_gym/SinkageEscapeInching-v0": (
         "wtim_gym.envs.sinkage_escape_inching:SinkageEscapeInchingEnv", 3600),
 }
