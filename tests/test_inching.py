@@ -327,3 +327,27 @@ def test_the_trap_keeps_dings_exponent_in_the_cores_range():
             assert trap.n + trap.n1 <= 3.0 + 1e-12
     finally:
         env.close()
+
+
+def test_mer_in_a_deep_trap_slip_control_gets_out_where_full_throttle_digs_in():
+    """The varying command that rate independence does not rule out (docs/environments.md):
+    MER itself (no slides) in a short, soft trap with deep start holes, at 1.25 ms. Full
+    throttle spins down to the axle (0.04-0.05 m in 120 s); the slip controller gets out (seed
+    0: 40.6 s; in the first 30 s full throttle makes 0.050 m at mean slip 0.88). At MER's
+    default 2.5 ms the slip controller does not get out (0.23-0.26 m), not asserted here."""
+    kw = dict(rover="mer", trap_length=1.5, exit_grade=0.5, exit_margin=0.3, trap_n1=2.0,
+              start_sinkage=0.25, gravity=9.81, physics_dt=0.00125)
+    env = gym.make("wtim_gym/SinkageEscape-v0", max_episode_steps=1000, **kw)
+    try:
+        naive, naive_slip, naive_sink = _made_good(env, make_policy("naive", env), 600)
+        slip_pol = make_policy("slip", env)
+        obs, info = env.reset(seed=0)
+        slip_pol.reset()
+        for _ in range(1000):  # 50 s
+            obs, _, term, trunc, info = env.step(slip_pol(obs, info))
+            if term or trunc:
+                break
+    finally:
+        env.close()
+    assert naive < 0.1 and naive_slip > 0.8 and naive_sink > 0.12
+    assert info["is_success"] and info["time"] < 46.0
