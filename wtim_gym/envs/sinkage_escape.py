@@ -50,10 +50,10 @@ class SinkageEscapeEnv(RoverEnv):
     driving climbs out. Calibrated for the Husky, whose torque-limited wheels spin up at full
     throttle; MER's speed-looped wheels follow the same slip and sinkage path at any constant
     command in this rate-independent soil, and the task is not calibrated for MER. For the
-    6-wheel rover a gait separates the policies: ``configs/envs/sinkage_escape_mer_inch.yaml``
-    is a trap for MER with an actuated wheelbase (``rover="mer_inch"``) in which full throttle
-    digs in and out of which inching (``agents.heuristics.InchingPolicy``) climbs
-    (``docs/environments.md``).
+    6-wheel rover a gait separates the policies: ``wtim_gym/SinkageEscapeInching-v0``
+    (``configs/envs/sinkage_escape_inching.yaml``) is a trap for MER with an actuated wheelbase
+    (``rover="mer_inch"``) in which full throttle digs in and out of which inching
+    (``agents.heuristics.InchingPolicy``) climbs (``docs/environments.md``).
 
     **Goal and success.** The base's centre of mass reaches ``x >= goal_x`` (firm ground,
     ``exit_margin`` m beyond the trench): ``terminated = True, info["is_success"] = True``.
