@@ -503,13 +503,9 @@ class Simulation:
         """Targets [m] of the wheelbase slides (``cfg.slides``, position-controlled prismatic
         actuators; ``rover="mer_inch"``), reached at most at ``rate`` [m/s] (default and cap:
         the config's ``max_rate``)."""
-        n = len(self.rover.slide_joints)
-        if n == 0:
+        if not self._slides:
             raise ValueError(f"rover {self.cfg.name!r} has no wheelbase slides")
-        x = np.asarray(positions, dtype=float)
-        if x.shape not in ((n,), ()):
-            raise ValueError(f"slide positions must have shape ({n},), got {x.shape}")
-        set_slides(self.p, self.rover, x, rate)
+        set_slides(self.p, self.rover, positions, rate)  # checks shape, values and rate
 
     def slide_positions(self) -> np.ndarray:
         """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order; empty for a rover

@@ -446,8 +446,7 @@ static PyObject* py_forces(PyObject* self, PyObject* const* args, Py_ssize_t nar
   if (get_struct(args[0], &soil, sizeof soil, "soil") < 0) return NULL;
   if (get_struct(args[1], &wheel, sizeof wheel, "wheel") < 0) return NULL;
   if (get_options(args[2], &opt) < 0) return NULL;
-  if (get_state(args + 3, &st) < 0) return NULL;
-  st.preload = 0.0;
+  if (get_state(args + 3, &st) < 0) return NULL; /* preload 0 unless given */
   if (nargs == 9 && get_double(args[8], &st.preload, "preload") < 0) return NULL;
   wtimStatus s = wtim_forces(&soil, &wheel, &opt, &st, &res, &err);
   if (s != WTIM_OK) return raise_status(s, &err, NULL);
