@@ -462,6 +462,31 @@ def test_rgb_array_frames_change_as_the_rover_moves(env_id):
         env.close()
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_rendering_leaves_the_episode_bit_identical(env_id):
+    """The rendered heightfield is built at the first frame (not at reset) and never touches
+    the rover: an episode rendered every step, or from its middle on, is the unrendered one."""
+    runs = []
+    for render_from in (None, 0, 5):
+        env = _make(env_id, render_mode=None if render_from is None else "rgb_array",
+                    **SMALL_FRAME)
+        try:
+            obs, _ = env.reset(seed=3)
+            assert env.unwrapped.sim._terrain_body is None  # nothing built for rendering yet
+            rng = np.random.default_rng(0)
+            out = [obs]
+            for i in range(10):
+                if render_from is not None and i >= render_from:
+                    assert env.render().std() > 0
+                    assert env.unwrapped.sim._terrain_body is not None
+                out.append(env.step(rng.uniform(-1, 1, env.action_space.shape)
+                                    .astype(np.float32))[0])
+            runs.append(np.array(out))
+        finally:
+            env.close()
+    assert all(np.array_equal(runs[0], r) for r in runs[1:])
+
+
 def test_render_none_mode_returns_none():
     env = _make(ENV_IDS[0])
     try:

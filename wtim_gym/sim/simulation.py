@@ -188,8 +188,16 @@ class Simulation:
         p, cid = self.p, self.cid
         p.setGravity(0.0, 0.0, -self.gravity, physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=self.dt, numSubSteps=0, physicsClientId=cid)
-        self._terrain_body = self._make_heightfield()
+        # Bullet's heightfield only shows the soil (the rover does not collide with it), and
+        # building it (its collision shape and TinyRenderer's visual mesh of the grid) took
+        # most of an environment's reset: in DIRECT mode it is built when a frame is first
+        # rendered (refresh_heightfield), with the GUI at once
+        self._terrain_body: int | None = None
+        if gui:
+            self._terrain_body = self._make_heightfield()
         self.rover: LoadedRover = self._load_rover(start)
+        if gui:
+            self._exclude_heightfield_collisions()
         self.wheels: tuple[Wheel, ...] = tuple(ws.to_wheel() for ws in self.cfg.wheels)
         self.motors = MotorBank.from_rover_config(self.cfg)
         self.wheel_axle_inertia = add_reflected_inertia(p, self.rover,
@@ -242,7 +250,8 @@ class Simulation:
 
     # ---------------------------------------------------------------- building
     def _make_heightfield(self) -> int:
-        """Bullet heightfield of the terrain, for rendering (the rover does not collide with it)."""
+        """Bullet heightfield of the terrain's present surface, for rendering (see
+        :meth:`_exclude_heightfield_collisions`)."""
         p, cid, t = self.p, self.cid, self.terrain
         h = t.heights
         self._hf_range = (float(h.min()) - 1.0, float(h.max()) + 1.0)
@@ -267,8 +276,21 @@ class Simulation:
         h[0, 0], h[-1, -1] = lo, hi
         return h.ravel().tolist()
 
+    def _exclude_heightfield_collisions(self) -> None:
+        """No collisions between the rover and the heightfield: the soil model carries it."""
+        body, cid = self.rover.body, self.cid
+        for link in range(-1, self.p.getNumJoints(body, physicsClientId=cid)):
+            self.p.setCollisionFilterPair(body, self._terrain_body, link, -1, 0,
+                                          physicsClientId=cid)
+
     def refresh_heightfield(self) -> None:
-        """Copy the soil state (ruts) into Bullet's heightfield (for rendering)."""
+        """Copy the soil state (ruts) into Bullet's heightfield (for rendering); build it if
+        no frame has been rendered yet."""
+        if self._terrain_body is None:
+            self._terrain_body = self._make_heightfield()
+            self._exclude_heightfield_collisions()
+            self._heightfield_dirty = False
+            return
         t = self.terrain
         self.p.createCollisionShape(
             self.p.GEOM_HEIGHTFIELD, meshScale=[t.dx, t.dy, 1.0],
@@ -301,9 +323,6 @@ class Simulation:
         lift = self._start_lift(rover, n, h) if tilted else 0.0
         self.p.resetBasePositionAndOrientation(rover.body, [com[0] + x, com[1] + y, com[2] + lift],
                                                orn, physicsClientId=self.cid)
-        for link in range(-1, self.p.getNumJoints(rover.body, physicsClientId=self.cid)):
-            self.p.setCollisionFilterPair(rover.body, self._terrain_body, link, -1, 0,
-                                          physicsClientId=self.cid)
         return rover
 
     def _ground_plane(self, x: float, y: float, yaw: float) -> tuple[float, np.ndarray]:
@@ -796,7 +815,7 @@ class Simulation:
     def render(self, width: int = 320, height: int = 240, distance: float = 3.0,
                yaw: float = 45.0, pitch: float = -25.0) -> np.ndarray:
         """An RGB frame (height, width, 3) uint8 from a camera following the rover."""
-        if self._heightfield_dirty:
+        if self._heightfield_dirty or self._terrain_body is None:
             self.refresh_heightfield()
         p, cid = self.p, self.cid
         target = self.base_position()
