@@ -429,6 +429,20 @@ def test_same_seed_bit_identical_in_two_instances(env_id):
         b.close()
 
 
+def test_one_bullet_client_serves_every_episode_and_close_disconnects_it():
+    env = _make("wtim_gym/TractionControl-v0")
+    u = env.unwrapped
+    env.reset(seed=0)
+    p, cid = u._client
+    first = u.sim
+    env.reset(seed=1)
+    assert u._client == (p, cid) and u.sim.cid == cid and first is not u.sim
+    assert p.getNumBodies(physicsClientId=cid) == 1  # the last episode's rover is gone
+    env.close()
+    assert u._client is None and not p.isConnected(physicsClientId=cid)
+    env.close()  # a second close is harmless
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_different_seeds_differ(env_id):
     env = _make(env_id, domain_randomization=True)

@@ -231,3 +231,38 @@ def test_on_rough_ground_the_rover_starts_on_the_plane_of_its_footprint():
         assert np.all(np.abs(s.wheels_readout().sinkage) < 0.02)
     finally:
         s.close()
+
+
+def test_a_borrowed_client_is_emptied_reused_and_left_connected():
+    """Simulation(client=...) builds in an open connection (what an environment does for all
+    its episodes): the world is emptied first, each build steps like one in a fresh client,
+    close() leaves the client connected and the closed Simulation unusable."""
+    from wtim_gym.sim.bullet_client import connect, disconnect
+
+    terrain = Terrain.flat("wong_lete_sand", (6.0, 4.0), 0.05)
+    fresh = Simulation("husky", terrain, dt=DT)
+    fresh.set_wheel_commands([2.0] * 4)
+    fresh.step(200)
+    want = fresh.base_pose()[0]
+    fresh.close()
+    client = connect()
+    try:
+        for _ in range(2):  # the second build must not see the first one's rover
+            terrain = Terrain.flat("wong_lete_sand", (6.0, 4.0), 0.05)
+            s = Simulation("husky", terrain, dt=DT, client=client)
+            assert s.p.getNumBodies(physicsClientId=s.cid) == 1  # the rover, no heightfield
+            s.set_wheel_commands([2.0] * 4)
+            s.step(200)
+            assert np.array_equal(s.base_pose()[0], want)  # bit-identical to the fresh client
+            s.close()
+            assert client[0].isConnected(physicsClientId=client[1])
+            with pytest.raises(RuntimeError, match="closed"):
+                s.step(1)
+            with pytest.raises(client[0].error):  # reads no other world either
+                s.base_pose()
+    finally:
+        disconnect(*client)
+    with pytest.raises(ValueError, match="client"):
+        Simulation("husky", terrain, dt=DT, client=client)  # disconnected now
+    with pytest.raises(ValueError, match="client"):
+        Simulation("husky", terrain, dt=DT, client=42)

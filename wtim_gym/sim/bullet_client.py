@@ -12,7 +12,7 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["connect", "quiet_fds"]
+__all__ = ["connect", "disconnect", "quiet_fds"]
 
 
 @contextlib.contextmanager
@@ -55,3 +55,10 @@ def connect(gui: bool = False) -> tuple[Any, int]:
     if cid < 0:
         raise RuntimeError("could not connect a PyBullet physics server")
     return pybullet, cid
+
+
+def disconnect(pybullet: Any, client_id: int) -> None:
+    """Disconnect ``client_id`` quietly; a client already disconnected is left as it is."""
+    if pybullet.isConnected(physicsClientId=client_id):
+        with quiet_fds():
+            pybullet.disconnect(physicsClientId=client_id)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -97,6 +98,25 @@ def check_slip_sinkage_length(length: float) -> None:
                          "[0, 1000] (0: the instantaneous law)")
 
 
+def _reset_client(client: tuple[Any, int]) -> tuple[Any, int]:
+    """An open ``(pybullet, client id)`` with its world emptied (``resetSimulation``: no
+    bodies, Bullet's default parameters), for a Simulation to build in."""
+    try:
+        p, cid = client
+        connected = p.isConnected(physicsClientId=cid)
+    except (TypeError, ValueError, AttributeError):
+        connected = False
+    if not connected:
+        raise ValueError(f"client = {client!r} is invalid: must be (pybullet, client id) of a "
+                         "connected client, e.g. wtim_gym.sim.bullet_client.connect()")
+    p.resetSimulation(physicsClientId=cid)
+    return p, cid
+
+
+def _closed_run(n: int) -> None:
+    raise RuntimeError("this Simulation is closed")
+
+
 class SimulationError(RuntimeError):
     """The physics diverged (non-finite state); the simulation must be reset."""
 
@@ -146,7 +166,12 @@ class Simulation:
             on sloped ground the rover is tilted onto the plane under its footprint (the
             slope's; on rough ground a least-squares plane, :meth:`_ground_plane`), its z axis
             on that plane's normal and its wheels on the plane.
-        gui: open PyBullet's GUI instead of DIRECT.
+        gui: open PyBullet's GUI instead of DIRECT (with ``client``: whether that client is a
+            GUI one, which shows the terrain at once).
+        client: ``(pybullet, client id)`` of an open connection
+            (:func:`~wtim_gym.sim.bullet_client.connect`) to build in instead of connecting
+            a new one (~15 ms): its world is emptied first (``resetSimulation``), and
+            :meth:`close` leaves it connected. An environment keeps one for all its episodes.
         belly: model the chassis' soil contact (plate pressure); False lets it pass through.
         gravity: [m/s^2] (9.80665; 3.721 on Mars, 1.62 on the Moon).
         damping_ratio: soil damping along the ground normal as a fraction of critical for each
@@ -165,7 +190,8 @@ class Simulation:
                  options: ModelOptions | None = None, dt: float = 1.0 / 400.0,
                  control: str = "speed", start: Sequence[float] = (0.0, 0.0, 0.0),
                  gui: bool = False, belly: bool = True, gravity: float = GRAVITY,
-                 damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0) -> None:
+                 damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0,
+                 client: tuple[Any, int] | None = None) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
         check_slip_sinkage_length(slip_sinkage_length)
@@ -183,7 +209,11 @@ class Simulation:
         self.control = control
         self.gravity = float(gravity)
         self.belly_enabled = bool(belly)
-        self.p, self.cid = connect(gui)
+        if client is None:
+            self.p, self.cid = connect(gui)
+        else:
+            self.p, self.cid = _reset_client(client)
+        self._owns_client = client is None
         self._closed = False
         p, cid = self.p, self.cid
         p.setGravity(0.0, 0.0, -self.gravity, physicsClientId=cid)
@@ -830,9 +860,15 @@ class Simulation:
 
     # ---------------------------------------------------------------- lifetime
     def close(self) -> None:
+        """Disconnect the Bullet client, or for a borrowed one (``client``) leave it to its
+        owner, whose next Simulation resets its world; either way this one is unusable."""
         if not self._closed:
-            with quiet_fds():
-                self.p.disconnect(physicsClientId=self.cid)
+            if self._owns_client:
+                with quiet_fds():
+                    self.p.disconnect(physicsClientId=self.cid)
+            else:  # later calls must not reach the client's next world: no client id -1
+                self.cid = -1
+                self._lumped_run = _closed_run
             self._closed = True
 
     def __del__(self) -> None:  # pragma: no cover - best effort
