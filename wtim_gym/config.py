@@ -140,6 +140,11 @@ def config_dir() -> Path:
     )
 
 
+# PyYAML's safe loader, in C where its wheel has libyaml (~10x faster: an environment loads its
+# soils at every reset)
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read one YAML file whose top level is a mapping and return it as a ``dict``.
 
@@ -147,7 +152,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """
     p = Path(path)
     with p.open("r", encoding="utf-8") as fh:
-        data = yaml.safe_load(fh)
+        data = yaml.load(fh, Loader=_SAFE_LOADER)
     if not isinstance(data, dict):
         raise ValueError(f"{p}: the top level must be a mapping, got {type(data).__name__}")
     return data
