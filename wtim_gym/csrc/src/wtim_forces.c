@@ -104,6 +104,21 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
   return WTIM_OK;
 }
 
+/* Forces for the state of a prepared context (c is used up). */
+static void eval_prepared(wtimCtx* c, wtimResult* out) {
+  const double hf0 = c->hf0;
+  memset(out, 0, sizeof(*out));
+  out->slip = c->slip;
+  out->sinkage = wtim__clamp(hf0, hf0 < 0.0 ? hf0 : 0.0, c->hf_max);
+  if (hf0 > c->hf_max) c->flags |= WTIM_FLAG_SINK_CLAMPED;
+  if (hf0 + fabs(c->tan_a) * 0.5 * c->b > 0.0) {
+    c->flags |= WTIM_FLAG_CONTACT;
+    wtim__cylinder(c, out->force, out->torque, &out->theta_f, &out->theta_r, &out->theta_m);
+    if (c->opt->side_walls) wtim__sidewalls(c, out->force, out->torque);
+  }
+  out->flags = c->flags;
+}
+
 /* Forces for a state oriented along +x2. */
 static wtimStatus eval_oriented(const wtimSoil* soil, const wtimWheel* wheel, const wtimOptions* o,
                                 const double v[3], const double w[3], double hf0, double pre,
@@ -115,16 +130,26 @@ static wtimStatus eval_oriented(const wtimSoil* soil, const wtimWheel* wheel, co
   memset(&c, 0, sizeof(c));
   st = prepare(&c, soil, wheel, o, v, w, hf0, pre, ny, nz, up_z, err);
   if (st != WTIM_OK) return st;
-  out->slip = c.slip;
-  out->sinkage = wtim__clamp(hf0, hf0 < 0.0 ? hf0 : 0.0, c.hf_max);
-  if (hf0 > c.hf_max) c.flags |= WTIM_FLAG_SINK_CLAMPED;
-  if (hf0 + fabs(c.tan_a) * 0.5 * c.b > 0.0) {
-    c.flags |= WTIM_FLAG_CONTACT;
-    wtim__cylinder(&c, out->force, out->torque, &out->theta_f, &out->theta_r, &out->theta_m);
-    if (o->side_walls) wtim__sidewalls(&c, out->force, out->torque);
-  }
-  out->flags = c.flags;
+  eval_prepared(&c, out);
   return WTIM_OK;
+}
+
+/* The context prepare() makes for the state turned 180 deg about z2 (eq. 6), from the one it
+ * made for the state itself: everything it derives from the slip (exponent, angle factors,
+ * moduli: their exp and log), the soil and the sinkage is the same, since the slip ratio is
+ * invariant under the turn (slip_ratio); the velocities and the side slope change sign (the
+ * same values prepare() computes for the turned state, to the bit). */
+static void turn_context(const wtimCtx* fwd, wtimCtx* c) {
+  int skid;
+  *c = *fwd;
+  c->v[0] = -fwd->v[0];
+  c->v[1] = -fwd->v[1];
+  c->w[0] = -fwd->w[0];
+  c->w[1] = -fwd->w[1];
+  c->tan_a = -fwd->tan_a;
+  /* the same ratio, recomputed for its sign of zero at standstill */
+  c->slip = slip_ratio(c->v[0], c->w[1] * c->r,
+                       c->opt->v_blend > c->opt->v_eps ? c->opt->v_blend : c->opt->v_eps, &skid);
 }
 
 /* Bits of `checked` in forces(): parameters the caller has already validated. */
@@ -177,18 +202,29 @@ static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wti
   {
     wtimResult rf, rb;
     const double slip_angle = out->slip_angle;
-    if (wfwd > 0.0) {
+    if (wfwd > 0.0 && wfwd < 1.0) {
+      /* both travel directions (the blend band): one preparation for the two */
+      wtimCtx c0, c;
+      memset(&c0, 0, sizeof(c0));
+      st = prepare(&c0, soil, wheel, opt, state->v, state->w, state->sinkage, state->preload, ny,
+                   nz, state->up_z, err);
+      if (st != WTIM_OK) return st;
+      turn_context(&c0, &c);
+      eval_prepared(&c0, &rf);
+      eval_prepared(&c, &rb);
+    } else if (wfwd > 0.0) {
       st = eval_oriented(soil, wheel, opt, state->v, state->w, state->sinkage, state->preload,
                          ny, nz, state->up_z, &rf, err);
       if (st != WTIM_OK) return st;
-    }
-    if (wfwd < 1.0) {
+    } else {
       /* eq. (6): turn 180 deg about z2: x, y -> -x, -y for vectors and pseudo-vectors */
       const double vb[3] = {-state->v[0], -state->v[1], state->v[2]};
       const double wb[3] = {-state->w[0], -state->w[1], state->w[2]};
       st = eval_oriented(soil, wheel, opt, vb, wb, state->sinkage, state->preload, -ny, nz,
                          state->up_z, &rb, err);
       if (st != WTIM_OK) return st;
+    }
+    if (wfwd < 1.0) {
       rb.force[0] = -rb.force[0];
       rb.force[1] = -rb.force[1];
       rb.torque[0] = -rb.torque[0];
