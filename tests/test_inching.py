@@ -56,6 +56,8 @@ def test_a_rover_file_extends_another(tmp_path):
     ("limit", -0.1, "slides.limit"),
     ("max_force", float("nan"), "slides.max_force"),
     ("joints", [], "slides.joints"),
+    ("efficiency", 0.0, "slides.efficiency"),
+    ("efficiency", 1.5, "slides.efficiency"),
 ])
 def test_bad_slide_parameters_are_named(key, value, needle):
     data = load_rover_mapping("mer_inch")
@@ -151,6 +153,29 @@ def test_a_braked_group_anchors_a_stroke_of_the_slides():
         sim.close()
 
 
+def test_the_slides_electrical_energy_is_their_work_over_the_efficiency_in_propulsion():
+    """Stroking the slides draws max(F v, 0) / efficiency, counted in the propulsion energy;
+    holding the stroke (self-locking lead screw) draws nothing more."""
+    sim = _flat_sim()
+    try:
+        eff = sim.cfg.slides.efficiency
+        sim.set_wheel_commands(np.zeros(6))
+        sim.step(200)
+        sim.reset_meters()
+        sim.set_slides([0.05, 0.05])  # 1 s at the rate limit, braked wheels dragged along
+        sim.step(int(round(1.2 / sim.dt)))
+        work, energy = sim.slide_work, sim.slide_energy
+        wheels = float(sim.power.motor_energy.sum())
+        assert work > 1.0 and energy == pytest.approx(work / eff, rel=1e-12)
+        assert sim.power.propulsion_energy() == pytest.approx(wheels + energy, rel=1e-12)
+        sim.step(int(round(0.5 / sim.dt)))  # holding
+        assert sim.slide_energy - energy < 0.01 * energy
+        sim.reset_meters()
+        assert sim.slide_energy == 0.0 and sim.slide_work == 0.0
+    finally:
+        sim.close()
+
+
 def test_slide_commands_are_validated():
     sim = _flat_sim()
     try:
@@ -191,8 +216,13 @@ def test_the_env_exposes_the_slides():
         for _ in range(20):  # 1 s
             obs, _, _, _, info = env.step(a)
         assert info["slide_position"] == pytest.approx([0.05, -0.05], abs=3e-3)
-        # pushing the front wheels through the soil (and pulling the chassis) takes work
+        # pushing the front wheels through the soil (and pulling the chassis) takes work, and
+        # its electrical energy is in the energy the reward charges
         assert info["slide_work"] > 1.0
+        eff = u.rover_cfg.slides.efficiency
+        assert info["slide_energy"] == pytest.approx(info["slide_work"] / eff, rel=1e-12)
+        wheels = float(u.sim.power.motor_energy.sum())
+        assert info["energy"] == pytest.approx(wheels + info["slide_energy"], rel=1e-12)
         assert obs[idx["slide"]] == pytest.approx([1 / 3, -1 / 3], abs=0.02)
         assert obs[idx["prev_action"]][10:] == pytest.approx([1.0, -1.0])
         assert env.observation_space.contains(obs)
@@ -208,7 +238,7 @@ def test_rovers_without_slides_keep_their_spaces():
         assert "slide" not in env.unwrapped.obs_index()
         _, info = env.reset(seed=0)
         _, _, _, _, info = env.step(np.zeros(10, dtype=np.float32))
-        assert "slide_position" not in info and "slide_work" not in info
+        assert not {"slide_position", "slide_work", "slide_energy"} & set(info)
     finally:
         env.close()
 

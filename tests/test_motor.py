@@ -379,6 +379,23 @@ def test_power_meter_add_energy_equals_stepwise_updates():
     assert type(idle.power) is float and type(idle.power_regen) is float
 
 
+def test_power_meter_counts_other_actuators_as_propulsion_drawn_only():
+    pm = PowerMeter(2, mass=50.0, hotel_power=5.0, regen_efficiency=0.5)
+    pm.add_energy([1.0, 2.0], [-1.0, 0.0], 1.0, 1.0, power=[3.0, -2.0], actuators=(4.0, 6.0))
+    assert pm.actuator_energy == 4.0
+    assert pm.propulsion_energy() == 3.0 + 4.0
+    assert pm.propulsion_energy(True) == 3.0 - 0.5 + 4.0  # nothing of the actuators returned
+    assert pm.power == 3.0 + 6.0 and pm.power_regen == 9.0 - 0.5 * 2.0
+    assert pm.summary()["actuator_energy"] == 4.0
+    assert pm.energy_per_metre() == 7.0
+    for bad in ((-1.0, 0.0), (1.0, math.nan), (1.0,), "ab", 3.0):
+        with pytest.raises(ValueError, match="actuators"):
+            pm.add_energy([0.0, 0.0], [0.0, 0.0], 1.0, actuators=bad)
+    assert (pm.actuator_energy, pm.time) == (4.0, 1.0)  # a rejected interval changes nothing
+    pm.reset()
+    assert pm.actuator_energy == 0.0 and pm.propulsion_energy() == 0.0
+
+
 @pytest.mark.parametrize(("drawn", "returned", "dt", "words"), [
     ([1.0, -0.1], [0.0, 0.0], 1.0, ">= 0"),
     ([1.0, 0.0], [0.1, 0.0], 1.0, "<= 0"),

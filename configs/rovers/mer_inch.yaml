@@ -32,3 +32,8 @@ slides:                     # wheelbase actuators (PyBullet POSITION_CONTROL on 
   limit: 0.15               # m, +- stroke
   position_gain: 0.5        # PyBullet positionGain
   velocity_gain: 1.0        # PyBullet velocityGain
+  # mechanical / electrical power while the slide does positive work (motor, gearing and a
+  # self-locking lead screw: holding a load and being pushed back draw nothing). A model
+  # assumption: lead-screw linear actuators are ~0.2-0.5 efficient; electrical power is
+  # max(F v, 0) / efficiency, part of the rover's propulsion energy
+  efficiency: 0.35

@@ -142,9 +142,10 @@ class RoverEnv(gym.Env):
     totals so far ``episode_energy`` [J],
     ``episode_energy_per_metre`` [J/m] and ``episode_cost_of_transport`` [-] (inf until the
     rover has made good > 1 µm; at the last step they are the episode's totals). For a rover
-    with wheelbase slides (``mer_inch``) also ``slide_position`` [m] and ``slide_work`` [J]
-    (the slides' cumulative mechanical work, positive part of force × speed; not in ``energy``,
-    which is the wheel motors' electrical energy: the slides have no motor model).
+    with wheelbase slides (``mer_inch``) also ``slide_position`` [m], ``slide_work`` [J] (the
+    slides' cumulative mechanical work, positive part of force × speed) and ``slide_energy``
+    [J] (their electrical energy, ``slide_work`` / the slides' ``efficiency``; part of
+    ``energy``, which is the drive motors' and the slides' electrical energy).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -461,6 +462,7 @@ class RoverEnv(gym.Env):
         if self.n_slide:
             info["slide_position"] = snap.slide_positions
             info["slide_work"] = sim.slide_work
+            info["slide_energy"] = pm.actuator_energy
         return info
 
     # ------------------------------------------------------------------ render / close

@@ -75,7 +75,8 @@ class SinkageEscapeEnv(RoverEnv):
     **Reward** (each term in ``info["reward_<term>"]``):
 
     * ``progress``: ``w_progress ·`` decrease of the distance to the goal [m] this step;
-    * ``energy``: ``−w_energy ·`` propulsion energy this step [J] / (m g · 1 m);
+    * ``energy``: ``−w_energy ·`` propulsion energy this step [J] / (m g · 1 m) (the drive
+      motors' and, for ``mer_inch``, the wheelbase slides' electrical energy);
     * ``success``: ``+w_success`` on reaching the goal;
     * ``tip``: ``−w_tip`` when the rover tips over (roll or pitch beyond ``tip_angle``).
 

@@ -10,6 +10,9 @@ Definitions (all SI; P_i = V_i I_i is the electrical power of motor i from
   reaches the battery. With ``eta_regen = 1`` this equals netting all motors over a common DC
   bus. Without regeneration no returned power is credited anywhere, not even to another motor on
   the same bus (a conservative figure). Both figures are kept.
+* Other actuators (``mer_inch``'s wheelbase slides): their electrical power, drawn only
+  (``add_energy(..., actuators=...)``, :attr:`PowerMeter.actuator_energy`), is part of the
+  propulsion power and energy in both figures.
 * Avionics (hotel) load: a constant ``P_hotel`` [W], reported separately and included in the
   totals.
 * Energies are the time integrals (rectangle rule over the step, the power being the one applied
@@ -91,6 +94,9 @@ class PowerMeter:
         self.ascent = 0.0          # [m]
         self.power = 0.0           # last propulsion power without regeneration [W]
         self.power_regen = 0.0     # last propulsion power with regeneration credited [W]
+        #: Electrical energy of the actuators other than the drive motors (``mer_inch``'s
+        #: wheelbase slides) [J], drawn only; part of :meth:`propulsion_energy`.
+        self.actuator_energy = 0.0
 
     def update(self, motor_power, dt: float, distance: float = 0.0, dz: float = 0.0) -> None:
         """Add one step.
@@ -120,7 +126,7 @@ class PowerMeter:
         self._advance(dt, distance, dz)
 
     def add_energy(self, drawn, returned, dt: float, distance: float = 0.0, dz: float = 0.0,
-                   power=None) -> None:
+                   power=None, actuators: tuple[float, float] | None = None) -> None:
         """Add an interval whose per-motor energies were integrated elsewhere (step by step).
 
         Args:
@@ -129,8 +135,19 @@ class PowerMeter:
             dt: interval duration [s] (> 0); distance, dz: as in :meth:`update`, for the interval.
             power: the last step's per-motor power V I [W] (for :attr:`power`), or None to use
                 the interval's mean.
+            actuators: (energy [J] >= 0 over the interval, last step's power [W] >= 0) of the
+                other actuators (:attr:`actuator_energy`: drawn only), or None.
         """
         _check_interval(dt, distance, dz)
+        a_energy, a_power = 0.0, 0.0
+        if actuators is not None:
+            try:
+                a_energy, a_power = (float(v) for v in actuators)
+            except (TypeError, ValueError):
+                a_energy = math.nan
+            if not (a_energy >= 0.0 and a_power >= 0.0 and math.isfinite(a_energy + a_power)):
+                raise ValueError(f"actuators = {actuators!r} is invalid: must be (energy [J], "
+                                 "power [W]), both finite and >= 0")
         e_pos = np.asarray(drawn, dtype=np.float64)
         e_neg = np.asarray(returned, dtype=np.float64)
         if e_pos.shape != (self.n,) or e_neg.shape != (self.n,):
@@ -150,6 +167,9 @@ class PowerMeter:
             pw = np.asarray(power, dtype=np.float64).tolist()
             pos = sum((v for v in pw if v > 0.0), 0.0)  # a float also when none is
             neg = sum((v for v in pw if v < 0.0), 0.0)
+        if actuators is not None:
+            self.actuator_energy += a_energy
+            pos += a_power
         self.power = pos
         self.power_regen = pos + self.regen_efficiency * neg
         self._advance(dt, distance, dz)
@@ -163,10 +183,13 @@ class PowerMeter:
 
     # ---------------------------------------------------------------------------------- energies
     def propulsion_energy(self, regen: bool = False) -> float:
-        """Motor energy [J]: drawn only, or drawn minus credited regeneration (``regen=True``)."""
+        """Motor energy [J]: drawn only, or drawn minus credited regeneration (``regen=True``);
+        with the other actuators' (:attr:`actuator_energy`, drawn only)."""
         e = float(self.motor_energy.sum())
         if regen:
             e += self.regen_efficiency * float(self.motor_energy_returned.sum())
+        if self.actuator_energy:
+            e += self.actuator_energy
         return e
 
     def total_energy(self, regen: bool = False) -> float:
@@ -209,6 +232,7 @@ class PowerMeter:
             "ascent": self.ascent,
             "propulsion_energy": self.propulsion_energy(False),
             "propulsion_energy_regen": self.propulsion_energy(True),
+            "actuator_energy": self.actuator_energy,
             "hotel_energy": self.hotel_energy,
             "total_energy": self.total_energy(regen),
             "energy_per_metre": self.energy_per_metre(regen, include_hotel),

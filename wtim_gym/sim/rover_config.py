@@ -142,7 +142,11 @@ class SlideSpec:
     on prismatic joints; ``mer_inch``'s slides on the rockers' front arms).
 
     Attributes: joints (URDF names of the prismatic joints), max_force [N] (> 0), max_rate [m/s]
-    (> 0), limit [m] (+- stroke, > 0), position_gain and velocity_gain [-] (PyBullet's).
+    (> 0), limit [m] (+- stroke, > 0), position_gain and velocity_gain [-] (PyBullet's),
+    efficiency [-] in (0, 1]: the actuator's mechanical over electrical power while it does
+    positive work (motor, gearing and lead screw). The electrical power is ``max(F v, 0) /
+    efficiency`` (F the servo's force, v the slide's speed): a self-locking lead screw holds a
+    load, and is pushed back, without drawing or returning energy.
     """
 
     joints: tuple[str, ...]
@@ -151,6 +155,7 @@ class SlideSpec:
     limit: float
     position_gain: float = 0.5
     velocity_gain: float = 1.0
+    efficiency: float = 0.35
 
 
 @dataclass(frozen=True)
@@ -333,8 +338,8 @@ def _steering(data: Mapping[str, Any], where: str) -> SteeringSpec:
 
 def _slides(data: Mapping[str, Any], where: str) -> SlideSpec:
     data = _mapping(data, where)
-    _keys(data, {"joints", "max_force", "max_rate", "limit", "position_gain", "velocity_gain"},
-          where, {"joints", "max_force", "max_rate", "limit"})
+    _keys(data, {"joints", "max_force", "max_rate", "limit", "position_gain", "velocity_gain",
+                 "efficiency"}, where, {"joints", "max_force", "max_rate", "limit"})
     joints = data["joints"]
     if not (isinstance(joints, list | tuple) and joints):
         raise ValueError(f"{where}.joints: must be a non-empty list of joint names")
@@ -347,6 +352,8 @@ def _slides(data: Mapping[str, Any], where: str) -> SlideSpec:
                            lo_open=True),
         velocity_gain=_num(data.get("velocity_gain", 1.0), f"{where}.velocity_gain", 0.0,
                            lo_open=True),
+        efficiency=_num(data.get("efficiency", 0.35), f"{where}.efficiency", 0.0, 1.0,
+                        lo_open=True),
     )
 
 

@@ -273,8 +273,12 @@ class Simulation:
         self.time = 0.0
         self.dug_volume = 0.0
         #: mechanical work of the wheelbase slides' servos [J]: the positive part of force x
-        #: velocity, summed each physics step (not in ``power``: the slides have no motor model)
+        #: velocity, summed each physics step; their electrical energy, that / the slides'
+        #: ``efficiency``, is in ``power`` (:attr:`slide_energy`)
         self.slide_work = 0.0
+        self._slide_efficiency = self.cfg.slides.efficiency if self.cfg.slides else 1.0
+        self._slide_energy_due = 0.0  # electrical energy since the last _sync_power [J]
+        self._slide_power = 0.0       # the last physics step's electrical power [W]
         self._last_base = self.base_position()
         self._check_stability()
 
@@ -556,6 +560,14 @@ class Simulation:
             raise ValueError(f"rover {self.cfg.name!r} has no wheelbase slides")
         set_slides(self.p, self.rover, positions, rate)  # checks shape, values and rate
 
+    @property
+    def slide_energy(self) -> float:
+        """Electrical energy of the wheelbase slides [J] since :meth:`reset_meters`: their
+        positive mechanical work (:attr:`slide_work`) / ``cfg.slides.efficiency`` (a
+        self-locking lead screw holds a load for free), part of ``power``'s propulsion energy
+        (0 for a rover without slides)."""
+        return self.power.actuator_energy
+
     def slide_positions(self) -> np.ndarray:
         """Positions [m] of the wheelbase slides (``cfg.slides.joints`` order; empty for a rover
         without slides)."""
@@ -583,6 +595,7 @@ class Simulation:
         present pose (e.g. after an environment has settled the rover into its start pose)."""
         self.power.reset()
         self.slide_work = 0.0
+        self._slide_energy_due = 0.0
         self._last_base = self.base_position()
         self._path, self._path_t, self._path_z0 = 0.0, 0.0, self._last_base[2]
 
@@ -619,8 +632,10 @@ class Simulation:
         returned = [min(e - e0, 0.0) for e, e0 in zip(returned_total, returned0, strict=True)]
         self._synced_energy = (drawn_total, returned_total)
         z = self._last_base[2]
+        slides = (self._slide_energy_due, self._slide_power) if self._slides else None
         self.power.add_energy(drawn, returned, self._path_t, self._path, z - self._path_z0,
-                              power=ms[:, MOTOR_POWER].tolist())
+                              power=ms[:, MOTOR_POWER].tolist(), actuators=slides)
+        self._slide_energy_due = 0.0
         self._path = 0.0
         self._path_t = 0.0
         self._path_z0 = z
@@ -736,10 +751,14 @@ class Simulation:
                                     physicsClientId=cid)
         p.stepSimulation(physicsClientId=cid)
         if self._slides:
+            electric = 0.0
             for s in p.getJointStates(body, self._slides, physicsClientId=cid):
-                w = s[3] * s[1] * self.dt  # the servo's force [N] x speed [m/s] over the step
+                w = s[3] * s[1]  # the servo's force [N] x speed [m/s]
                 if w > 0.0:
-                    self.slide_work += w
+                    self.slide_work += w * self.dt
+                    electric += w / self._slide_efficiency
+            self._slide_power = electric
+            self._slide_energy_due += electric * self.dt
         self._after_step(base_pos)
 
     def _after_step(self, base_pos: Sequence[float]) -> None:
