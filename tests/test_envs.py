@@ -9,6 +9,7 @@ three minutes on two cores.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import subprocess
@@ -433,14 +434,20 @@ def test_one_bullet_client_serves_every_episode_and_close_disconnects_it():
     env = _make("wtim_gym/TractionControl-v0")
     u = env.unwrapped
     env.reset(seed=0)
-    p, cid = u._client
+    p, cid = u._bullet.client
     first = u.sim
     env.reset(seed=1)
-    assert u._client == (p, cid) and u.sim.cid == cid and first is not u.sim
+    assert u._bullet.client == (p, cid) and u.sim.cid == cid and first is not u.sim
     assert p.getNumBodies(physicsClientId=cid) == 1  # the last episode's rover is gone
     env.close()
-    assert u._client is None and not p.isConnected(physicsClientId=cid)
+    assert u._bullet is None and not p.isConnected(physicsClientId=cid)
     env.close()  # a second close is harmless
+    env.reset(seed=2)  # and a closed env can be reset again (a new client)
+    p, cid = u._bullet.client
+    assert p.isConnected(physicsClientId=cid)
+    del env, u
+    gc.collect()  # an env dropped without close() does not leave its client connected
+    assert not p.isConnected(physicsClientId=cid)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -24,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wtim_gym.sim.bullet_client import connect, disconnect
+from wtim_gym.sim.bullet_client import BulletConnection
 from wtim_gym.sim.readout import (
     MOTOR_CURRENT,
     MOTOR_OMEGA,
@@ -208,8 +208,8 @@ class RoverEnv(gym.Env):
         self.observation_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float64)
         self.sim = None
         # the Bullet client every episode's Simulation is built in (connected at the first
-        # reset, emptied by each next one: a new connection cost ~15 ms of a ~30 ms reset)
-        self._client: tuple[Any, int] | None = None
+        # reset, emptied by each next one; disconnected by close() or with the env)
+        self._bullet: BulletConnection | None = None
         self._prev_action = np.zeros(n_drive + n_steer + n_slide)
         self._steer_limit = math.radians(30.0)
         self._omega_max = self.rover_cfg.nominal_wheel_speed
@@ -283,8 +283,8 @@ class RoverEnv(gym.Env):
         if self.sim is not None:
             self.sim.close()
             self.sim = None
-        if self._client is None:
-            self._client = connect(gui=self.render_mode == "human")
+        if self._bullet is None or self._bullet.client is None:
+            self._bullet = BulletConnection(gui=self.render_mode == "human")
         terrain = self._make_terrain()
         self.terrain = terrain
         start = self._start_pose()
@@ -293,7 +293,7 @@ class RoverEnv(gym.Env):
                               start=start, gui=self.render_mode == "human",
                               gravity=self.config["gravity"],
                               slip_sinkage_length=self.config["slip_sinkage_length"],
-                              client=self._client)
+                              client=self._bullet.client)
         self._prepare_episode()
         self.goal = np.asarray(self._goal(), dtype=float)
         self._prev_action[...] = 0.0
@@ -483,9 +483,9 @@ class RoverEnv(gym.Env):
         if self.sim is not None:
             self.sim.close()
             self.sim = None
-        if self._client is not None:
-            disconnect(*self._client)
-            self._client = None
+        if self._bullet is not None:
+            self._bullet.close()
+            self._bullet = None
 
     # pickling (spawn-safe vector envs): rebuild from the config
     def __getstate__(self) -> dict[str, Any]:

@@ -12,7 +12,7 @@ import sys
 from collections.abc import Iterator
 from typing import Any
 
-__all__ = ["connect", "disconnect", "quiet_fds"]
+__all__ = ["BulletConnection", "connect", "disconnect", "quiet_fds"]
 
 
 @contextlib.contextmanager
@@ -62,3 +62,24 @@ def disconnect(pybullet: Any, client_id: int) -> None:
     if pybullet.isConnected(physicsClientId=client_id):
         with quiet_fds():
             pybullet.disconnect(physicsClientId=client_id)
+
+
+class BulletConnection:
+    """An open PyBullet client (DIRECT, or the GUI) that disconnects when closed or garbage
+    collected: what an environment keeps for all its episodes, ``client`` being the
+    ``(pybullet, client id)`` a :class:`~wtim_gym.sim.simulation.Simulation` builds in."""
+
+    def __init__(self, gui: bool = False) -> None:
+        self.client: tuple[Any, int] | None = connect(gui)
+
+    def close(self) -> None:
+        """Disconnect (again: nothing)."""
+        if self.client is not None:
+            client, self.client = self.client, None
+            disconnect(*client)
+
+    def __del__(self) -> None:  # pragma: no cover - best effort at interpreter exit
+        try:
+            self.close()
+        except Exception:
+            pass
