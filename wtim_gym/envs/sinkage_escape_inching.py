@@ -39,11 +39,15 @@ class SinkageEscapeInchingEnv(SinkageEscapeEnv):
     rad/s), four steering angles (``a · 30°``: left front, left rear, right front, right rear)
     and two slide targets (``a · 0.15`` m, left and right: reached at the slides' 5 cm/s).
     **Observation**: SinkageEscape-v0's, with ``prev_action`` of 12 entries and the slide
-    positions / 0.15 m (2, ``obs_index()["slide"]``). ``info`` adds ``slide_position`` [m].
+    positions / 0.15 m (2, ``obs_index()["slide"]``). ``info`` adds ``slide_position`` [m],
+    ``slide_work`` and ``slide_energy`` [J]: the slides' mechanical work and electrical energy
+    (``max(F v, 0) / efficiency``, 0.35 in the rover file), which is part of ``energy`` and the
+    reward's energy term.
 
     **Baselines** (``docs/environments.md``, seeds 0..7 at 1.25 ms): full throttle 0 % (0.29
     m made good, slip 0.95), the slip controller 0 % (0.61 m; at 0.3125 ms 4 of 8 in 90-142 s
-    at ~2,400 J/m), inching 100 % (77.9 s, 895 J/m). Every key of
+    at ~2,400 J/m of wheel energy), inching 100 % (77.9 s, 1,614 J/m with the slides'
+    energy; 895 J/m of it the wheels'). Every key of
     the parent can be overridden.
     """
 
