@@ -170,7 +170,7 @@ class Simulation:
             GUI one, which shows the terrain at once).
         client: ``(pybullet, client id)`` of an open connection
             (:func:`~wtim_gym.sim.bullet_client.connect`) to build in instead of connecting
-            a new one (~15 ms): its world is emptied first (``resetSimulation``), and
+            a new one (~2 ms): its world is emptied first (``resetSimulation``), and
             :meth:`close` leaves it connected. An environment keeps one for all its episodes.
         belly: model the chassis' soil contact (plate pressure); False lets it pass through.
         gravity: [m/s^2] (9.80665; 3.721 on Mars, 1.62 on the Moon).
@@ -885,8 +885,8 @@ class Simulation:
             if self._owns_client:
                 with quiet_fds():
                     self.p.disconnect(physicsClientId=self.cid)
-            else:  # later calls must not reach the client's next world: no client id -1
-                self.cid = -1
+            else:  # later calls must not reach the client's next world: client id -1,
+                self.cid = -1  # which Bullet rejects ("Not connected to physics server")
                 self._lumped_run = _closed_run
             self._closed = True
 
