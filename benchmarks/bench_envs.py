@@ -18,7 +18,10 @@ SinkageEscapeInching-v0 the 6-wheel mer_inch at its 1.25 ms) and uniformly rando
   bookkeeping), × frame_skip: the floor of an env step. ``x bare`` = env step time / that.
 * **sim share**: the fraction of a single env step spent in ``Simulation.step`` (the physics
   loop with the soil and motor models, timed by a wrapper in a separate pass); the rest is the
-  environment's Python (action, observation, reward, info, wrappers).
+  environment's Python (action, observation, reward, info, wrappers);
+* **w/ resets**: single-process env steps/s over episodes of the registered
+  ``max_episode_steps`` with one reset each, from the step and median reset times above (what
+  training sees when episodes run to truncation; shorter episodes weigh the reset more).
 
 Every figure is the best of ``--repeats`` repeats (the machine is shared and noisy). Targets
 (issue 4, single process, 4-wheel rover, default settings): >= 2,500 env steps/s at >= 10 Hz and
@@ -187,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{platform.python_version()}, {os.cpu_count()} cores; {args.steps} steps x best of "
           f"{args.repeats}, random actions, default settings (resets excluded)\n")
     hdr = (f"{'environment':<28} {'mode':<7} {'env steps/s':>11} {'RTF':>7} {'ms/step':>8} "
-           f"{'x bare':>7} {'sim share':>9} {'reset ms':>9}")
+           f"{'x bare':>7} {'sim share':>9} {'reset ms':>9} {'w/ resets':>9}")
     print(hdr)
     print("-" * len(hdr))
     summary = []
@@ -205,9 +208,11 @@ def main(argv: list[str] | None = None) -> int:
                     for _ in range(args.repeats))
         name = env_id.split("/")[-1]
         sps = 1.0 / single["step_s"]
+        episode = ENVS[env_id][1]  # registered max_episode_steps
+        with_resets = episode / (episode * single["step_s"] + single["reset_s"])
         print(f"{name:<28} {'single':<7} {sps:>11.0f} {single['rtf']:>7.1f} "
               f"{1e3 * single['step_s']:>8.3f} {single['step_s'] / bare_env_step:>7.1f} "
-              f"{share:>9.0%} {1e3 * single['reset_s']:>9.1f}")
+              f"{share:>9.0%} {1e3 * single['reset_s']:>9.1f} {with_resets:>9.0f}")
         for n in (2, 4):
             v = _best(bench_vec, args.repeats, "step_s", env_id, n, args.steps, args.seed)
             per_env = v["step_s"] / n
