@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from wtim_gym import _wtim_sim
-from wtim_gym.sim.bullet_client import connect, quiet_fds
+from wtim_gym.sim.bullet_client import connect, disconnect
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
 from wtim_gym.sim.readout import (
@@ -883,8 +883,7 @@ class Simulation:
         owner, whose next Simulation resets its world; either way this one is unusable."""
         if not self._closed:
             if self._owns_client:
-                with quiet_fds():
-                    self.p.disconnect(physicsClientId=self.cid)
+                disconnect(self.p, self.cid)
             else:  # later calls must not reach the client's next world: client id -1,
                 self.cid = -1  # which Bullet rejects ("Not connected to physics server")
                 self._lumped_run = _closed_run
