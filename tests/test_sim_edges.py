@@ -266,3 +266,28 @@ def test_a_borrowed_client_is_emptied_reused_and_left_connected():
         Simulation("husky", terrain, dt=DT, client=client)  # disconnected now
     with pytest.raises(ValueError, match="client"):
         Simulation("husky", terrain, dt=DT, client=42)
+
+
+def test_a_gui_build_shows_the_soil_at_once_and_steps_as_a_direct_one():
+    """With the GUI (here a DIRECT client told it is one: no screen on CI) the heightfield is
+    built with the world, not at the first frame; the rover does not collide with it, so the
+    motion is bit-identical to a build without it."""
+    from wtim_gym.sim.bullet_client import connect, disconnect
+
+    def drive(gui: bool, client) -> tuple[int, np.ndarray]:
+        s = Simulation("husky", Terrain.flat("wong_lete_sand", (6.0, 4.0), 0.05), dt=DT,
+                       gui=gui, client=client)
+        bodies = s.p.getNumBodies(physicsClientId=s.cid)
+        s.set_wheel_commands([2.0] * 4)
+        s.step(200)
+        pose = s.base_pose()[0]
+        s.close()
+        return bodies, pose
+
+    client = connect()
+    try:
+        plain, shown = drive(False, client), drive(True, client)
+    finally:
+        disconnect(*client)
+    assert (plain[0], shown[0]) == (1, 2)  # the rover; the rover and the heightfield
+    assert np.array_equal(plain[1], shown[1])

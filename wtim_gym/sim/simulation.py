@@ -223,11 +223,9 @@ class Simulation:
         # most of an environment's reset: in DIRECT mode it is built when a frame is first
         # rendered (refresh_heightfield), with the GUI at once
         self._terrain_body: int | None = None
-        if gui:
-            self._terrain_body = self._make_heightfield()
         self.rover: LoadedRover = self._load_rover(start)
         if gui:
-            self._exclude_heightfield_collisions()
+            self._build_heightfield()
         self.wheels: tuple[Wheel, ...] = tuple(ws.to_wheel() for ws in self.cfg.wheels)
         self.motors = MotorBank.from_rover_config(self.cfg)
         self.wheel_axle_inertia = add_reflected_inertia(p, self.rover,
@@ -283,9 +281,15 @@ class Simulation:
         self._check_stability()
 
     # ---------------------------------------------------------------- building
+    def _build_heightfield(self) -> None:
+        """Build Bullet's heightfield of the terrain's present surface, for rendering only:
+        the rover does not collide with it."""
+        self._terrain_body = self._make_heightfield()
+        self._exclude_heightfield_collisions()
+        self._heightfield_dirty = False
+
     def _make_heightfield(self) -> int:
-        """Bullet heightfield of the terrain's present surface, for rendering (see
-        :meth:`_exclude_heightfield_collisions`)."""
+        """Bullet heightfield body of the terrain's present surface (:meth:`_build_heightfield`)."""
         p, cid, t = self.p, self.cid, self.terrain
         h = t.heights
         self._hf_range = (float(h.min()) - 1.0, float(h.max()) + 1.0)
@@ -321,9 +325,7 @@ class Simulation:
         """Copy the soil state (ruts) into Bullet's heightfield (for rendering); build it if
         no frame has been rendered yet."""
         if self._terrain_body is None:
-            self._terrain_body = self._make_heightfield()
-            self._exclude_heightfield_collisions()
-            self._heightfield_dirty = False
+            self._build_heightfield()
             return
         t = self.terrain
         self.p.createCollisionShape(
