@@ -462,7 +462,7 @@ class RoverEnv(gym.Env):
         if self.n_slide:
             info["slide_position"] = snap.slide_positions
             info["slide_work"] = sim.slide_work
-            info["slide_energy"] = pm.actuator_energy
+            info["slide_energy"] = sim.slide_energy
         return info
 
     # ------------------------------------------------------------------ render / close
