@@ -524,7 +524,8 @@ def test_record_video_writes_a_file(tmp_path):
                                           "(pip install moviepy)")
     env = _make("wtim_gym/TractionControl-v0", render_mode="rgb_array", max_episode_steps=8,
                 **SMALL_FRAME)
-    env = gym.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda ep: True,
+    folder = tmp_path / "videos"  # a new folder: RecordVideo warns when it exists
+    env = gym.wrappers.RecordVideo(env, str(folder), episode_trigger=lambda ep: True,
                                    disable_logger=True)
     try:
         env.reset(seed=0)
@@ -535,8 +536,8 @@ def test_record_video_writes_a_file(tmp_path):
                 break
     finally:
         env.close()
-    videos = list(tmp_path.glob("*.mp4"))
-    assert videos, f"no video in {list(tmp_path.iterdir())}"
+    videos = list(folder.glob("*.mp4"))
+    assert videos, f"no video in {list(folder.iterdir())}"
     assert videos[0].stat().st_size > 0
 
 
