@@ -147,7 +147,9 @@ def bench_vec(env_id: str, num_envs: int, steps: int, seed: int) -> dict[str, fl
     t0 = time.perf_counter()
     venv.reset(seed=seed)
     reset_s = time.perf_counter() - t0
-    dt = venv.get_attr("frame_skip")[0] * venv.get_attr("config")[0]["physics_dt"]
+    probe = gym.make(env_id)  # (get_attr through the wrappers warns on gymnasium 0.29)
+    dt = _sim_seconds_per_step(probe)
+    probe.close()
     acts = _actions(venv.action_space, steps, seed)
     done_prev = np.zeros(num_envs, dtype=bool)
     elapsed = 0.0
