@@ -34,3 +34,46 @@ def test_bench_envs_runs(capsys):
                      "--env", "SlopeTraversal"]) in (0, None)
     out = capsys.readouterr().out
     assert "SlopeTraversal-v0" in out and "bare" in out
+
+
+def test_bench_reference_names_the_missing_legacy_gym(monkeypatch):
+    mod = _load("bench_reference")
+    monkeypatch.setitem(sys.modules, "pybullet_envs", None)  # as where gym is not installed
+    monkeypatch.setitem(sys.modules, "pybullet_envs.gym_locomotion_envs", None)
+    with pytest.raises(SystemExit, match="(?s)gym==0.23.1.*--gym-path"):
+        mod.main(["--rounds", "1", "--block", "1", "--env", "Traction"])
+
+
+def test_bench_reference_interleaves_the_reference_and_the_env(monkeypatch, capsys):
+    """A stand-in for HalfCheetahBulletEnv (the legacy gym API): each round steps it, then the
+    env; its episodes end every 4 steps and are reset outside the timing."""
+    import types
+
+    import numpy as np
+
+    calls = {"step": 0, "reset": 0}
+
+    class Reference:
+        action_space = types.SimpleNamespace(low=-np.ones(6), high=np.ones(6))
+
+        def seed(self, seed):
+            pass
+
+        def reset(self):
+            calls["reset"] += 1
+            return np.zeros(26)
+
+        def step(self, action):
+            calls["step"] += 1
+            return np.zeros(26), 0.0, calls["step"] % 4 == 0, {}
+
+    fake = types.ModuleType("pybullet_envs.gym_locomotion_envs")
+    fake.HalfCheetahBulletEnv = Reference
+    monkeypatch.setitem(sys.modules, "pybullet_envs", types.ModuleType("pybullet_envs"))
+    monkeypatch.setitem(sys.modules, "pybullet_envs.gym_locomotion_envs", fake)
+    mod = _load("bench_reference")
+    mod.main(["--rounds", "2", "--block", "3", "--env", "Traction"])
+    out = capsys.readouterr().out
+    assert "TractionControl-v0" in out and "target ratio: 2,500 / 2,300 = 1.09" in out
+    assert calls["step"] == 3 * (1 + 2)  # warm-up block + two rounds
+    assert calls["reset"] == 1 + 1 + 9 // 4  # at build, in _halfcheetah, after steps 4 and 8
