@@ -6,6 +6,7 @@ project(wtim VERSION 0.1.0 LANGUAGES C)
 
 option(WTIM_BUILD_TESTS "Build the C tests and register them with ctest" OFF)
 option(WTIM_BUILD_SHARED "Also build libwtim as a shared library" OFF)
+option(WTIM_BUILD_EXAMPLES "Build the C examples (examples/); with WTIM_BUILD_TESTS ctest runs them" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -38,7 +39,7 @@ function(wtim_configure target)
   endif()
   find_library(WTIM_LIBM m)
   if(WTIM_LIBM)
-    target_link_libraries(${target} PUBLIC ${WTIM_LIBM})
+    target_link_libraries(${target} PUBLIC m)  # by name: the installed package stays relocatable
   endif()
 endfunction()
 
@@ -51,9 +52,35 @@ if(WTIM_BUILD_SHARED)
   set_target_properties(wtim_shared PROPERTIES OUTPUT_NAME wtim)
 endif()
 
+# cmake --install: the library, its header and a CMake package, so that a C project links it with
+#   find_package(wtim REQUIRED)  +  target_link_libraries(app PRIVATE wtim::wtim)
+# (or without CMake: cc app.c -I<prefix>/include -L<prefix>/lib -lwtim -lm)
 if(PROJECT_IS_TOP_LEVEL)
-  install(TARGETS wtim ARCHIVE DESTINATION lib)
-  install(FILES include/wtim.h DESTINATION include)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  set(WTIM_INSTALL_TARGETS wtim)
+  if(WTIM_BUILD_SHARED)
+    list(APPEND WTIM_INSTALL_TARGETS wtim_shared)
+  endif()
+  install(TARGETS ${WTIM_INSTALL_TARGETS} EXPORT wtimTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(FILES include/wtim.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(WTIM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/wtim)
+  install(EXPORT wtimTargets NAMESPACE wtim:: DESTINATION ${WTIM_CMAKE_DIR})
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/wtimConfig.cmake
+       "include(\"\${CMAKE_CURRENT_LIST_DIR}/wtimTargets.cmake\")\n")
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/wtimConfigVersion.cmake
+                                   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/wtimConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/wtimConfigVersion.cmake
+          DESTINATION ${WTIM_CMAKE_DIR})
+endif()
+
+if(WTIM_BUILD_EXAMPLES)
+  add_executable(slip_sweep examples/slip_sweep.c)
+  set_target_properties(slip_sweep PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+  target_link_libraries(slip_sweep PRIVATE wtim)
 endif()
 
 if(WTIM_BUILD_TESTS)
@@ -70,4 +97,20 @@ if(WTIM_BUILD_TESTS)
     endif()
     add_test(NAME ${name} COMMAND ${name})
   endforeach()
+  if(WTIM_BUILD_EXAMPLES)
+    # the example's slip-0.3 row: sinkage 25.46 mm, drawbar pull 14.87 N, torque 3.093 N m (the
+    # same as `wtim-gym testbed demo`); a bad load is refused with a message naming it
+    add_test(NAME example_slip_sweep COMMAND slip_sweep)
+    set_tests_properties(example_slip_sweep PROPERTIES PASS_REGULAR_EXPRESSION
+                         "0\\.30 +0\\.02545[0-9]+ +[0-9.]+ +-[0-9.]+ +14\\.870[0-9]+ +3\\.093[0-9]+")
+    add_test(NAME example_slip_sweep_bad_load COMMAND slip_sweep -1)
+    set_tests_properties(example_slip_sweep_bad_load PROPERTIES WILL_FAIL TRUE)
+    if(PROJECT_IS_TOP_LEVEL)  # install, find_package(wtim) and link from another project
+      add_test(NAME install_find_package
+               COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                       -DEXAMPLES_DIR=${CMAKE_CURRENT_SOURCE_DIR}/examples
+                       -DWORK_DIR=${CMAKE_BINARY_DIR}/install_check
+                       -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_check.cmake)
+    endif()
+  endif()
 endif()
