@@ -12,6 +12,7 @@ from __future__ import annotations
 import gc
 import math
 import os
+import re
 import subprocess
 import sys
 import warnings
@@ -172,8 +173,59 @@ def test_unknown_config_keys_raise_naming_the_key(env_id):
 def test_invalid_config_values_raise(env_id):
     for kwargs in ({"control": "voltage"}, {"observation": "pixels"}, {"control_rate": 0.0},
                    {"physics_dt": 1.0}, {"rover": "no_such_rover"}):
-        with pytest.raises((ValueError, FileNotFoundError, KeyError)):
+        with pytest.raises(ValueError):
             _make(env_id, **kwargs)
+
+
+def _numeric_keys(cfg: dict, prefix: str = ""):
+    """Dotted keys of the config's numbers and lists of numbers (bools excluded)."""
+    for k, v in cfg.items():
+        if isinstance(v, dict):
+            yield from _numeric_keys(v, f"{prefix}{k}.")
+        elif isinstance(v, int | float) and not isinstance(v, bool):
+            yield f"{prefix}{k}", v
+        elif (isinstance(v, list | tuple) and v
+              and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)):
+            yield f"{prefix}{k}", v
+
+
+def _nested(key: str, value):
+    *path, last = key.split(".")
+    out = {last: value}
+    for part in reversed(path):
+        out = {part: out}
+    return out
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_numeric_config_value_is_checked(env_id):
+    """NaN, infinity or text in any numeric config value (every task's keys, rewards, DR ranges,
+    soil memory, render size) is a ValueError naming the key by the first reset, never a NaN
+    reward or a TypeError from inside the terrain builder."""
+    env = _make(env_id)
+    cfg = env.unwrapped.config
+    env.close()
+    keys = list(_numeric_keys(cfg))
+    assert len(keys) >= 20
+    for key, value in keys:
+        for bad in (math.nan, math.inf, "x"):
+            v = [bad] * len(value) if isinstance(value, list | tuple) else bad
+            with pytest.raises(ValueError, match=rf"\b{re.escape(key.split('.')[-1])}\b"):
+                e = _make(env_id, **_nested(key, v))
+                try:
+                    e.reset(seed=0)
+                finally:
+                    e.close()
+
+
+def test_unknown_rover_and_soil_names_are_value_errors_listing_the_names():
+    from wtim_gym.config import ConfigNotFoundError
+
+    with pytest.raises(ValueError, match="available: husky") as info:
+        _make("wtim_gym/SlopeTraversal-v0", rover="no_such_rover")
+    assert isinstance(info.value, ConfigNotFoundError | FileNotFoundError)
+    with pytest.raises(ValueError, match="no soil named 'no_such_soil'"):
+        _make("wtim_gym/TractionControl-v0", soils=["wong_lete_sand", "no_such_soil"])
 
 
 @pytest.mark.parametrize("key, value", [("exit_grade", -0.1), ("exit_grade", 3.0),

@@ -46,6 +46,7 @@ if TYPE_CHECKING:  # pragma: no cover - import only for type checkers
 
 __all__ = [
     "CONFIG_ENV",
+    "ConfigNotFoundError",
     "Experiment",
     "ExperimentCase",
     "config_dir",
@@ -67,6 +68,13 @@ __all__ = [
 
 #: Environment variable that, when set, overrides where the ``configs/`` tree is looked up.
 CONFIG_ENV = "WTIM_GYM_CONFIG_DIR"
+
+
+class ConfigNotFoundError(FileNotFoundError, ValueError):
+    """A config name or path that names no file (its message lists the available names).
+
+    Both a :class:`FileNotFoundError` and a :class:`ValueError`: to an environment's caller an
+    unknown ``rover="..."`` or ``soil="..."`` is a bad argument value like any other."""
 
 _META_KEYS = frozenset({"name", "description", "source", "notes"})
 
@@ -188,8 +196,9 @@ def config_path(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
 
     Anything that looks like a path (a :class:`os.PathLike`, contains a path separator, or ends in
     ``.yaml``/``.yml``) is taken as a path; otherwise it is looked up as
-    ``config_dir()/<kind>/<name>.yaml``. Raises :class:`FileNotFoundError` listing the available
-    names when it does not exist.
+    ``config_dir()/<kind>/<name>.yaml``. Raises :class:`ConfigNotFoundError` (a
+    ``FileNotFoundError`` and a ``ValueError``) listing the available names when it does not
+    exist.
     """
     if kind not in _KINDS:
         raise ValueError(f"unknown config kind {kind!r}; expected one of {', '.join(_KINDS)}")
@@ -203,13 +212,13 @@ def config_path(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
     if looks_like_path:
         p = Path(s).expanduser()
         if not p.is_file():
-            raise FileNotFoundError(f"{kind[:-1]} config file not found: {p}")
+            raise ConfigNotFoundError(f"{kind[:-1]} config file not found: {p}")
         return p
     for ext in (".yaml", ".yml"):
         p = config_dir() / kind / f"{s}{ext}"
         if p.is_file():
             return p
-    raise FileNotFoundError(
+    raise ConfigNotFoundError(
         f"no {kind[:-1]} named {s!r}; available: {', '.join(list_configs(kind)) or '(none)'}"
     )
 

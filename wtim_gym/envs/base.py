@@ -24,6 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from wtim_gym.envs.config_checks import check_int, check_pair, check_real
 from wtim_gym.sim.bullet_client import BulletConnection
 from wtim_gym.sim.readout import (
     MOTOR_CURRENT,
@@ -116,15 +117,20 @@ class RoverEnv(gym.Env):
     gravity               9.80665                 [m/s²] (Mars 3.721, Moon 1.62)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
     domain_randomization  False                   randomise the soils per episode
-    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative; phi additive;
+    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative, factors in
+                                                  (0, 10]; phi additive, in [−0.5, 0.5] rad;
                                                   φ clipped to [0.05, 1.3], n to 3 − n1)
-    reward                task-specific           reward weights (each term is in ``info``)
+    reward                task-specific           reward weights, finite, |w| <= 1e6 (each
+                                                  term is in ``info``)
     soil_options          {}                      ModelOptions keyword arguments for the core
     slip_sinkage_length   1.0                     [wheel radii] travel over which the slip in
                                                   Ding's n = n0 + n1|s| follows the kinematic
                                                   slip (0: instantaneous; Simulation's doc)
-    render_width/height   320 / 240               rgb_array frame size [px]
+    render_width/height   320 / 240               rgb_array frame size [px], in [16, 4096]
     ====================  ======================  ==============================================
+
+    Every value is checked at construction: a bad one raises :class:`ValueError` naming the
+    key and its valid range (the tasks' own keys too, in their docstrings).
 
     :meth:`obs_index` names the slices of the observation vector.
 
@@ -234,12 +240,18 @@ class RoverEnv(gym.Env):
         check_gravity(c["gravity"])
         if c["physics_dt"] * c["control_rate"] > 1.0:
             raise ValueError("physics_dt must not exceed the control period 1/control_rate")
-        for k, (lo, hi) in c["dr_ranges"].items():
+        for k in c["dr_ranges"]:
             if k not in DEFAULT_DR_RANGES:
                 raise ValueError(f"dr_ranges.{k}: unknown soil parameter; valid: "
                                  f"{sorted(DEFAULT_DR_RANGES)}")
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ValueError(f"dr_ranges.{k} = ({lo}, {hi}): must be finite with lo <= hi")
+            if k == "phi":  # added to the friction angle [rad]
+                check_pair(c, "dr_ranges.phi", -0.5, 0.5, "rad")
+            else:  # factors on the soil's value
+                check_pair(c, f"dr_ranges.{k}", 0.0, 10.0, lo_open=True)
+        for k in c["reward"]:
+            check_real(c, f"reward.{k}", -1e6, 1e6)
+        check_int(c, "render_width", 16, 4096, "px")
+        check_int(c, "render_height", 16, 4096, "px")
 
     # ------------------------------------------------------------------ task hooks
     def _make_terrain(self):  # pragma: no cover - abstract

@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, RoverEnv, _soil
+from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, OFF_TERRAIN_MARGIN, RoverEnv, _soil
+from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
 
@@ -110,6 +111,12 @@ class SinkageEscapeEnv(RoverEnv):
     ``terrain_size`` ((12, 6) m), ``terrain_spacing`` (0.04 m), ``tip_angle`` (50°),
     ``settle_time`` (1.0 s, wheels braked, on the trap soil with n1 = 0; the start holes are
     restored afterwards, so the rover starts at its static sinkage in the designed geometry).
+    Valid ranges (else ``ValueError`` naming the key): ``terrain_size`` each in [2, 200] m,
+    ``terrain_spacing`` (0.005, 0.5] m and at most 4e6 samples, ``trap_length`` [0.5, 0.9 × the
+    terrain's length], ``exit_grade`` [0, trap_length / 2], ``trap_n1`` [0, 5] with n + trap_n1
+    <= 3, ``exit_margin`` [0, (terrain length − trap_length) / 2 − 0.5] m, ``start_sinkage``
+    and ``start_sinkage_jitter`` [0, 1] r, ``start_wall_deg`` (0, 90), ``tip_angle`` (0, 180],
+    ``settle_time`` [0, 60] s.
 
     **Calibration** (``docs/environments.md``, commit 4cb087a, Husky, 20 Hz, seeds 0..23):
     full throttle spins the wheels (mean slip 1.0), the sinkage reaches 0.136 m and the rover
@@ -147,6 +154,9 @@ class SinkageEscapeEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
+        check_pair(c, "terrain_size", 2.0, 200.0, "m", ordered=False)
+        sx, sy = (float(v) for v in c["terrain_size"])
+        check_terrain_grid(c, sx, sy)
         length = c["trap_length"]
         if not (isinstance(length, int | float) and 0.5 <= length <= 0.9 * c["terrain_size"][0]):
             raise ValueError(f"trap_length = {length!r} m is invalid: must be in [0.5, "
@@ -163,6 +173,13 @@ class SinkageEscapeEnv(RoverEnv):
             raise ValueError(f"trap_n1 = {n1!r} is invalid for trap_soil {c['trap_soil']!r} "
                              f"(n = {n0:g}): n + trap_n1 must be <= {MAX_SINKAGE_EXPONENT:g}, "
                              f"so trap_n1 in [0, {MAX_SINKAGE_EXPONENT - n0:g}]")
+        check_real(c, "exit_margin", 0.0, 0.5 * (sx - length) - OFF_TERRAIN_MARGIN, "m",
+                   why=" (the goal at least 0.5 m inside the terrain's end)")
+        check_real(c, "start_sinkage", 0.0, 1.0, "wheel radii")
+        check_real(c, "start_sinkage_jitter", 0.0, 1.0, "wheel radii")
+        check_real(c, "start_wall_deg", 0.0, 90.0, "deg", lo_open=True, hi_open=True)
+        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
+        check_real(c, "settle_time", 0.0, 60.0, "s")
 
     def _make_terrain(self) -> Terrain:
         c = self.config

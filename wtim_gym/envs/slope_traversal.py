@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, RoverEnv, _soil
+from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
 from wtim_gym.sim.terrain import Terrain
 
 __all__ = ["SlopeTraversalEnv"]
@@ -56,7 +57,12 @@ class SlopeTraversalEnv(RoverEnv):
     ``slide_limit`` (1.0 m), ``stuck_time`` (10 s), ``stuck_progress`` (0.1 m),
     ``terrain_size`` ((16, 8) m), ``terrain_spacing`` (0.05 m), ``memory`` (SoilMemory
     fields; ``compaction`` False: the calibration's, True keeps the multi-pass compaction
-    memory).
+    memory). Valid ranges (else ``ValueError`` naming the key): ``terrain_size`` each in
+    [2, 200] m, ``terrain_spacing`` (0.005, 0.5] m and at most 4e6 samples, ``slope_deg`` and
+    ``slope_range_deg`` (−60, 60), ``soil_n1`` [0, 5] with n + soil_n1 <= 3,
+    ``start_distance`` (0, terrain length − 2] m, ``goal_offset`` |·| <= terrain width − 2 m,
+    ``goal_radius`` (0, 10] m, ``tip_angle`` (0, 180], ``slide_limit`` (0, 100] m,
+    ``stuck_time`` (0, 1000] s, ``stuck_progress`` [0, 100] m.
     """
 
     @classmethod
@@ -81,6 +87,32 @@ class SlopeTraversalEnv(RoverEnv):
             "reward": {"w_progress": 1.0, "w_energy": 1.0, "w_success": 10.0, "w_fail": 10.0},
         })
         return cfg
+
+    def _validate_config(self) -> None:
+        super()._validate_config()
+        c = self.config
+        check_pair(c, "terrain_size", 2.0, 200.0, "m", ordered=False)
+        sx, sy = (float(v) for v in c["terrain_size"])
+        check_terrain_grid(c, sx, sy)
+        check_real(c, "slope_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True,
+                   allow_none=True)
+        check_pair(c, "slope_range_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True)
+        check_real(c, "soil_n1", 0.0, 5.0, allow_none=True)
+        if c["soil_n1"] is not None:
+            n0 = _soil(c["soil"]).n
+            if n0 + c["soil_n1"] > MAX_SINKAGE_EXPONENT:
+                raise ValueError(f"soil_n1 = {c['soil_n1']!r} is invalid for soil {c['soil']!r} "
+                                 f"(n = {n0:g}): n + soil_n1 must be <= "
+                                 f"{MAX_SINKAGE_EXPONENT:g}")
+        check_real(c, "start_distance", 0.0, sx - 2.0, "m", lo_open=True,
+                   why=" (the goal at least 0.5 m inside the terrain)")
+        check_real(c, "goal_offset", -(sy - 2.0), sy - 2.0, "m",
+                   why=" (start and goal at least 1 m inside the terrain's sides)")
+        check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
+        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
+        check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
+        check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
+        check_real(c, "stuck_progress", 0.0, 100.0, "m")
 
     def _make_terrain(self) -> Terrain:
         from wtim_gym.sim.terrain import SoilMemory

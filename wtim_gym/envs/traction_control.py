@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.config_checks import check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 
 __all__ = ["TractionControlEnv"]
@@ -41,6 +42,10 @@ class TractionControlEnv(RoverEnv):
     (0.6 m/s), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
     fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m, spoil_length 1;
     ``compaction`` False: the calibration's, True keeps the multi-pass compaction memory).
+    Valid ranges (else ``ValueError`` naming the key): ``soils`` one or more names of
+    ``configs/soils`` or ``Soil`` objects, ``strip_length`` [0.1, 1000] m, ``course_length``
+    (0, 1000] m, ``target_speed`` (0, 5] m/s, ``terrain_spacing`` (0.005, 0.5] m and at most 4e6
+    samples, ``tip_angle`` (0, 180].
     """
 
     @classmethod
@@ -60,6 +65,21 @@ class TractionControlEnv(RoverEnv):
                        "w_tip": 10.0},
         })
         return cfg
+
+    def _validate_config(self) -> None:
+        super()._validate_config()
+        c = self.config
+        soils = c["soils"]
+        if isinstance(soils, str) or not isinstance(soils, list | tuple) or not soils:
+            raise ValueError(f"soils = {soils!r} is invalid: must be a list of one or more soil "
+                             "names (configs/soils) or Soil objects")
+        for s in soils:
+            _soil(s)  # an unknown name: ValueError listing the available ones
+        check_real(c, "strip_length", 0.1, 1000.0, "m")
+        check_real(c, "course_length", 0.0, 1000.0, "m", lo_open=True)
+        check_real(c, "target_speed", 0.0, 5.0, "m/s", lo_open=True)
+        check_terrain_grid(c, float(c["course_length"]) + 6.0, 4.0)
+        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
 
     def _observation_size(self) -> int:
         return super()._observation_size() + 1

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wtim_gym.config import ConfigNotFoundError
 from wtim_gym.sim.motor import (
     MotorParams,
     SpeedLoopGains,
@@ -495,11 +496,11 @@ def rover_config_path(name_or_path: str | os.PathLike[str]) -> Path:
             (".yaml", ".yml")):
         p = Path(s).expanduser()
         if not p.is_file():
-            raise FileNotFoundError(f"rover config file not found: {p}")
+            raise ConfigNotFoundError(f"rover config file not found: {p}")
         return p
     p = _rovers_dir() / f"{s}.yaml"
     if not p.is_file():
-        raise FileNotFoundError(f"no rover named {s!r}; available: "
+        raise ConfigNotFoundError(f"no rover named {s!r}; available: "
                                 f"{', '.join(list_rovers()) or '(none)'}")
     return p
 
