@@ -218,6 +218,18 @@ def test_every_numeric_config_value_is_checked(env_id):
                     e.close()
 
 
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_reset_options_are_refused_not_ignored(env_id):
+    env = _make(env_id)
+    try:
+        with pytest.raises(ValueError, match="slope_deg"):
+            env.reset(seed=0, options={"slope_deg": 10.0})
+        obs, _ = env.reset(seed=0, options={})  # what wrappers and vector envs pass
+        assert env.observation_space.contains(obs)
+    finally:
+        env.close()
+
+
 def test_unknown_rover_and_soil_names_are_value_errors_listing_the_names():
     from wtim_gym.config import ConfigNotFoundError
 

@@ -130,7 +130,9 @@ class RoverEnv(gym.Env):
     ====================  ======================  ==============================================
 
     Every value is checked at construction: a bad one raises :class:`ValueError` naming the
-    key and its valid range (the tasks' own keys too, in their docstrings).
+    key and its valid range (the tasks' own keys too, in their docstrings). ``reset`` takes no
+    ``options`` (None or ``{}``; anything else is a ``ValueError``): the config holds for every
+    episode, and the seed draws what varies between episodes.
 
     :meth:`obs_index` names the slices of the observation vector.
 
@@ -289,6 +291,10 @@ class RoverEnv(gym.Env):
         return out
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if options:  # None or {} (what wrappers and vector envs pass): nothing is read from it
+            raise ValueError(f"reset options {sorted(options)!r} are not supported: the task is "
+                             "configured when the environment is made (gym.make(id, key=value) "
+                             "or config=...), the same for every episode")
         super().reset(seed=seed)
         from wtim_gym.sim.simulation import Simulation
 
