@@ -32,6 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import positive_int, run
+
 __all__ = ["METRICS", "group_members", "paired_bootstrap", "format_comparisons", "main"]
 
 #: metric -> how A is compared with B ("diff": A - B, "ratio": A / B - 1)
@@ -156,11 +158,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "repeatable")
     ap.add_argument("--vs", action="append", required=True,
                     help="controller B (same forms); repeatable")
-    ap.add_argument("--n-boot", type=int, default=2000)
+    ap.add_argument("--n-boot", type=positive_int, default=2000)
     ap.add_argument("--level", type=float, default=0.95)
     ap.add_argument("--seed", type=int, default=0, help="seed of the resampling")
     ap.add_argument("--json", action="store_true", help="print JSON instead of Markdown")
-    args = ap.parse_args(argv)
+    return run(ap, lambda args: _run(ap, args), argv)
+
+
+def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     controllers = json.loads(Path(args.results).read_text())["controllers"]
     rows = []
     for ga in args.group:

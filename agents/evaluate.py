@@ -61,6 +61,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import positive_int, run
+
 __all__ = [
     "ConstantPolicy",
     "RandomPolicy",
@@ -153,6 +155,10 @@ class SB3Policy:
         from stable_baselines3 import PPO
 
         path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"no trained model at {path}")
+        if vecnormalize and not Path(vecnormalize).is_file():
+            raise FileNotFoundError(f"no VecNormalize statistics at {vecnormalize}")
         model = PPO.load(path, device="cpu")
         norm = None
         cand = [Path(vecnormalize)] if vecnormalize else [
@@ -611,7 +617,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="random | open_loop | heuristic:<name> | model.zip (label=spec ok); "
                          "repeatable")
     ap.add_argument("--vecnormalize", default=None, help="VecNormalize stats for a single model")
-    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--episodes", type=positive_int, default=10)
     ap.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
     ap.add_argument("--env-kwargs", default="{}", help="JSON dict passed to gymnasium.make")
     ap.add_argument("--stochastic", action="store_true", help="sample PPO actions")
@@ -624,7 +630,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="with --merge: a pooled row for the labels starting with PREFIX "
                          "(LABEL=PREFIX names it)")
     ap.add_argument("--quiet", action="store_true")
-    args = ap.parse_args(argv)
+    return run(ap, lambda args: _run(ap, args), argv)
+
+
+def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
 

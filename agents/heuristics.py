@@ -49,6 +49,7 @@ good, cost of transport and time to goal (``--json`` for machine-readable output
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import sys
@@ -57,6 +58,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+
+from agents.cli import positive_int, run
 
 __all__ = [
     "Policy",
@@ -491,7 +494,14 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
     kwargs go to its class."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; choose from {sorted(POLICIES)}")
-    return POLICIES[name](env, **kwargs)
+    cls = POLICIES[name]
+    params = inspect.signature(cls).parameters
+    if not any(p.kind is p.VAR_KEYWORD for p in params.values()):
+        valid = [k for k, p in params.items() if k != "env" and p.kind is not p.VAR_POSITIONAL]
+        unknown = sorted(set(kwargs) - set(valid))
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {unknown} of policy {name!r}; valid: {valid}")
+    return cls(env, **kwargs)
 
 
 # ----------------------------------------------------------------------------- evaluation
@@ -586,7 +596,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--env", default="wtim_gym/SinkageEscape-v0")
     ap.add_argument("--policy", default="slip", choices=sorted(POLICIES))
-    ap.add_argument("--episodes", type=int, default=20)
+    ap.add_argument("--episodes", type=positive_int, default=20)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--rover", default=None, help="husky, mer, mer_inch or ugv8 (env config key)")
     ap.add_argument("--config", default=None, help="configs/envs name or YAML path")
@@ -596,7 +606,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="policy keyword arguments (JSON values)")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     ap.add_argument("--per-episode", action="store_true", help="also print each episode")
-    args = ap.parse_args(argv)
+    return run(ap, lambda args: _run(ap, args), argv)
+
+
+def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     env_kwargs = _kv(args.set)
     if args.rover:
         env_kwargs["rover"] = args.rover

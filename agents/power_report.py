@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import positive_int, run
 from agents.evaluate import SB3Policy, _act, _jsonable, _plt, _reset_policy, make_env, make_policy
 
 __all__ = ["motor_envelope", "power_report", "record_episode"]
@@ -310,11 +311,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="random | open_loop | heuristic:<name> | model.zip")
     ap.add_argument("--vecnormalize", default=None)
     ap.add_argument("--seed", type=int, default=0, help="first seed")
-    ap.add_argument("--episodes", type=int, default=1)
+    ap.add_argument("--episodes", type=positive_int, default=1)
     ap.add_argument("--env-kwargs", default="{}", help="JSON dict passed to gymnasium.make")
     ap.add_argument("--label", default=None)
     ap.add_argument("--out", required=True)
-    args = ap.parse_args(argv)
+    return run(ap, lambda args: _run(ap, args), argv)
+
+
+def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     seeds = list(range(args.seed, args.seed + args.episodes))
     d = power_report(args.env, args.policy, args.out, seeds=seeds,
                      env_kwargs=json.loads(args.env_kwargs), label=args.label,

@@ -39,6 +39,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import non_negative_int, positive_int, run
+
 __all__ = ["EnvMetricsEvalCallback", "load_hyperparams", "preprocess_hyperparams", "train"]
 
 ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "monitor_kwargs", "policy",
@@ -331,22 +333,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--env", required=True, help="environment id")
     ap.add_argument("--config", required=True, help="configs/ppo/<env>.yaml (rl_zoo3 format)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--total-timesteps", type=int, default=None,
+    ap.add_argument("--total-timesteps", type=positive_int, default=None,
                     help="default: the config's n_timesteps")
-    ap.add_argument("--n-envs", type=int, default=None, help="default: the config's n_envs")
+    ap.add_argument("--n-envs", type=positive_int, default=None,
+                    help="default: the config's n_envs")
     ap.add_argument("--vec-env", choices=("dummy", "subproc"), default="dummy",
                     help="dummy (in-process; fastest on 2 cores) or subproc")
     ap.add_argument("--out", required=True, help="output folder")
-    ap.add_argument("--eval-freq", type=int, default=10_000, help="env steps; 0 = off")
-    ap.add_argument("--eval-episodes", type=int, default=5)
+    ap.add_argument("--eval-freq", type=non_negative_int, default=10_000, help="env steps; 0 = off")
+    ap.add_argument("--eval-episodes", type=positive_int, default=5)
     ap.add_argument("--eval-seed", type=int, default=10_000,
                     help="first seed of the periodic evaluations (kept apart from test seeds)")
-    ap.add_argument("--checkpoint-freq", type=int, default=25_000, help="env steps; 0 = off")
+    ap.add_argument("--checkpoint-freq", type=non_negative_int, default=25_000,
+                    help="env steps; 0 = off")
     ap.add_argument("--hp", action="append", default=[],
                     help="override a hyperparameter: key=value (YAML value), repeatable")
     ap.add_argument("--no-progress-bar", action="store_true")
     ap.add_argument("-v", "--verbose", type=int, default=0)
-    args = ap.parse_args(argv)
+    return run(ap, lambda args: _run(ap, args), argv)
+
+
+def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     import yaml
 
     overrides = {}
