@@ -291,3 +291,11 @@ def test_a_gui_build_shows_the_soil_at_once_and_steps_as_a_direct_one():
         disconnect(*client)
     assert (plain[0], shown[0]) == (1, 2)  # the rover; the rover and the heightfield
     assert np.array_equal(plain[1], shown[1])
+
+
+@pytest.mark.parametrize("size, spacing", [(math.inf, 0.05), ((6.0, math.inf), 0.05),
+                                           (math.nan, 0.05), (6.0, math.inf), (6.0, 0.0),
+                                           (-1.0, 0.05)])
+def test_terrain_grid_of_bad_size_or_spacing_is_a_value_error(size, spacing):
+    with pytest.raises(ValueError, match="size .* and spacing .* must be finite and > 0 m"):
+        Terrain.flat("wong_lete_sand", size, spacing)

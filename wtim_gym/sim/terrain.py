@@ -193,8 +193,8 @@ class Terrain:
     @classmethod
     def _grid(cls, size: Sequence[float] | float, spacing: float) -> tuple[np.ndarray, np.ndarray]:
         sx, sy = (float(size), float(size)) if np.isscalar(size) else map(float, size)  # type: ignore[arg-type]
-        if not (sx > 0 and sy > 0 and spacing > 0):
-            raise ValueError(f"size {size!r} and spacing {spacing!r} must be > 0 m")
+        if not (0 < sx < math.inf and 0 < sy < math.inf and 0 < spacing < math.inf):
+            raise ValueError(f"size {size!r} and spacing {spacing!r} must be finite and > 0 m")
         nx = int(round(sx / spacing)) + 1
         ny = int(round(sy / spacing)) + 1
         if nx < 2 or ny < 2:
