@@ -218,6 +218,21 @@ def test_every_numeric_config_value_is_checked(env_id):
                     e.close()
 
 
+def test_step_before_reset_or_after_close_asks_for_a_reset():
+    env = _make("wtim_gym/TractionControl-v0").unwrapped  # no OrderEnforcing wrapper
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        env.step(zero)
+    env.reset(seed=0)
+    env.step(zero)
+    env.close()
+    with pytest.raises(gym.error.ResetNeeded, match="reset"):
+        env.step(zero)
+    env.reset(seed=0)  # usable again
+    env.step(zero)
+    env.close()
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_reset_options_are_refused_not_ignored(env_id):
     env = _make(env_id)

@@ -326,6 +326,8 @@ class RoverEnv(gym.Env):
             return self._observation(), self._info({}, False)
 
     def step(self, action):
+        if self.sim is None:
+            raise gym.error.ResetNeeded("call reset() before step() (and again after close())")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
