@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import positive_int, run
+from agents.cli import jsonable, positive_int, run
 
 __all__ = ["METRICS", "group_members", "paired_bootstrap", "format_comparisons", "main"]
 
@@ -175,7 +175,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             rows.append((name_a, name_b, paired_bootstrap(
                 controllers, a, b, n_boot=args.n_boot, level=args.level, seed=args.seed)))
     if args.json:
-        print(json.dumps([{"a": a, "b": b, **c} for a, b, c in rows], indent=1))
+        print(json.dumps(jsonable([{"a": a, "b": b, **c} for a, b, c in rows]), indent=1))
     else:
         print(format_comparisons(rows, args.level))
     return 0

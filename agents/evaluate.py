@@ -61,7 +61,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import positive_int, run
+from agents.cli import jsonable, positive_int, run
 
 __all__ = [
     "ConstantPolicy",
@@ -400,18 +400,7 @@ def format_markdown(results: dict[str, dict[str, Any]], title: str | None = None
     return "\n".join(lines) + "\n"
 
 
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+_jsonable = jsonable  # (the name agents.power_report imports)
 
 
 def write_results(results: dict[str, dict[str, Any]], out: Path, meta: dict[str, Any],

@@ -59,7 +59,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import positive_int, run
+from agents.cli import jsonable, positive_int, run
 
 __all__ = [
     "Policy",
@@ -604,7 +604,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="env config overrides (JSON values; dotted keys for sub-dicts)")
     ap.add_argument("--param", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                     help="policy keyword arguments (JSON values)")
-    ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ap.add_argument("--json", action="store_true",
+                    help="print the summary as JSON (non-finite values, e.g. J/m without a "
+                         "success, as null)")
     ap.add_argument("--per-episode", action="store_true", help="also print each episode")
     return run(ap, lambda args: _run(ap, args), argv)
 
@@ -617,7 +619,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         env_kwargs["config"] = args.config
     s = evaluate(args.env, args.policy, args.episodes, args.seed, env_kwargs, _kv(args.param))
     if args.json:
-        print(json.dumps(s, indent=1, default=float))
+        print(json.dumps(jsonable(s), indent=1, default=float))
         return 0
     if args.per_episode:
         for e in s["episodes_detail"]:

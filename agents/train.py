@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import non_negative_int, positive_int, run
+from agents.cli import jsonable, non_negative_int, positive_int, run
 
 __all__ = ["EnvMetricsEvalCallback", "load_hyperparams", "preprocess_hyperparams", "train"]
 
@@ -181,7 +181,7 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
         if entry["energy_per_metre_all"] is not None:
             self.logger.record("eval/energy_per_metre", entry["energy_per_metre_all"])
         (self.out / "eval" / "evaluations.json").write_text(
-            json.dumps(_finite(self.history), indent=1))
+            json.dumps(jsonable(self.history), indent=1))
         epm = entry["energy_per_metre_all"]
         key = (entry["success_rate"], -(epm if epm is not None else math.inf), entry["return"])
         if self.best_key is None or key > self.best_key:
@@ -205,16 +205,6 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
     def _on_training_end(self) -> None:
         if self._env is not None:
             self._env.close()
-
-
-def _finite(obj):
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
 
 
 # ---------------------------------------------------------------------------------- train
@@ -276,7 +266,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     model = PPO(policy, venv, seed=seed, verbose=verbose, device="cpu",
                 tensorboard_log=str(out / "tb"), **ppo_kwargs)
     meta = {"env_id": env_id, "seed": seed, "total_timesteps": steps, "n_envs": n_envs,
-            "vec_env": vec_env, "hyperparams": _finite(_jsonable_hp(raw)),
+            "vec_env": vec_env, "hyperparams": jsonable(_jsonable_hp(raw)),
             "config": str(config) if not isinstance(config, dict) else None,
             "argv": sys.argv, "git_commit": git_commit(),
             "versions": _versions()}
@@ -308,7 +298,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
                "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
                "final_eval": eval_cb.history[-1] if eval_cb and eval_cb.history else None,
                "git_commit": meta["git_commit"]}
-    (out / "train_summary.json").write_text(json.dumps(_finite(summary), indent=1))
+    (out / "train_summary.json").write_text(json.dumps(jsonable(summary), indent=1))
     return summary
 
 
@@ -367,7 +357,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     checkpoint_freq=args.checkpoint_freq,
                     progress_bar=not args.no_progress_bar, overrides=overrides,
                     verbose=args.verbose)
-    print(json.dumps(summary, indent=1))
+    print(json.dumps(jsonable(summary), indent=1))
     return 0
 
 

@@ -58,3 +58,19 @@ def test_wtim_gym_traceback_shows_the_exception(monkeypatch):
     monkeypatch.setenv("WTIM_GYM_TRACEBACK", "1")
     with pytest.raises(ValueError, match="tip_angle"):
         heuristics.main(["--episodes", "1", "--set", "tip_angle=-3"])
+
+
+def test_json_outputs_are_strict_json(capsys):
+    """--json writes no NaN or Infinity (invalid JSON for jq and most parsers): non-finite
+    summary values, such as J/m over successes when none succeeded, are null."""
+    import json
+
+    assert heuristics.main(["--policy", "naive", "--episodes", "1", "--json"]) == 0
+    out = capsys.readouterr().out
+
+    def refuse(constant):
+        raise ValueError(f"non-strict JSON constant {constant}")
+
+    summary = json.loads(out, parse_constant=refuse)
+    assert summary["success_rate"] == 0.0
+    assert summary["energy_per_metre_success"] is None and summary["time_to_goal"] is None
