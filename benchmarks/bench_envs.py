@@ -233,6 +233,9 @@ def main(argv: list[str] | None = None) -> int:
         verdict = ("met" if ok else "NOT met") if n_wheels == 4 else \
             f"(no target: {rover} has {n_wheels} wheels; the targets are for a 4-wheel rover)"
         print(f"  {name:<26} {sps:>7.0f} steps/s  RTF {rtf:>6.1f}  {verdict}")
+    print("(absolute figures move with the host's load, by up to 40 % within minutes here; "
+          "benchmarks/bench_reference.py\n times pybullet's own HalfCheetahBulletEnv interleaved "
+          "in one process and reports the ratio)")
     return 0
 
 
