@@ -78,11 +78,10 @@ def merge_config(base: Mapping[str, Any], update: Mapping[str, Any] | None) -> d
 
 def load_env_config(name_or_path: str | Path) -> dict[str, Any]:
     """A ``configs/envs`` file (by name or path) as a config mapping (without meta keys)."""
-    from wtim_gym.config import config_dir, load_yaml
+    from wtim_gym.config import config_path, load_yaml
 
-    p = Path(name_or_path)
-    if not p.suffix:
-        p = config_dir() / "envs" / f"{name_or_path}.yaml"
+    # a name (listed if unknown: ConfigNotFoundError) or a path
+    p = config_path("envs", name_or_path)
     data = dict(load_yaml(p))
     for meta in ("name", "description", "env_id", "source", "notes"):
         data.pop(meta, None)
