@@ -77,3 +77,11 @@ def test_bench_reference_interleaves_the_reference_and_the_env(monkeypatch, caps
     assert "TractionControl-v0" in out and "target ratio: 2,500 / 2,300 = 1.09" in out
     assert calls["step"] == 3 * (1 + 2)  # warm-up block + two rounds
     assert calls["reset"] == 1 + 1 + 9 // 4  # at build, in _halfcheetah, after steps 4 and 8
+
+
+def test_bench_memory_runs(capsys):
+    mod = _load("bench_memory")
+    assert mod.main(["--env", "TractionControl", "--resets", "4", "--every", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "TractionControl-v0: RSS [MB] every 2 resets:" in out and "kB per reset" in out
+    assert mod.rss_mb() > 10.0  # this process: Python, numpy, pybullet
