@@ -254,6 +254,19 @@ class RoverEnv(gym.Env):
         check_int(c, "render_width", 16, 4096, "px")
         check_int(c, "render_height", 16, 4096, "px")
 
+    def _check_slip_sinkage(self, n1_key: str, soil_key: str) -> None:
+        """Ding's n = n0 + n1 |s| of the soil at ``soil_key`` with the n1 at ``n1_key`` (None:
+        the soil's own) must stay <= MAX_SINKAGE_EXPONENT."""
+        c = self.config
+        n1 = c[n1_key]
+        if n1 is None:
+            return
+        n0 = _soil(c[soil_key]).n
+        if n0 + n1 > MAX_SINKAGE_EXPONENT:
+            raise ValueError(f"{n1_key} = {n1!r} is invalid for {soil_key} {c[soil_key]!r} "
+                             f"(n = {n0:g}): n + {n1_key} must be <= {MAX_SINKAGE_EXPONENT:g}, "
+                             f"so {n1_key} in [0, {MAX_SINKAGE_EXPONENT - n0:g}]")
+
     # ------------------------------------------------------------------ task hooks
     def _make_terrain(self):  # pragma: no cover - abstract
         raise NotImplementedError

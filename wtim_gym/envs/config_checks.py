@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from typing import Any
 
 __all__ = ["MAX_TERRAIN_SAMPLES", "check_int", "check_pair", "check_real", "check_terrain_grid",
-           "config_value"]
+           "check_terrain_size", "config_value"]
 
 #: Largest height grid an environment builds (samples), as :class:`~wtim_gym.sim.terrain.Terrain`.
 MAX_TERRAIN_SAMPLES = 4_000_000
@@ -89,3 +89,12 @@ def check_terrain_grid(config: Mapping[str, Any], size_x: float, size_y: float,
         raise ValueError(f"{spacing_key} = {h!r} m is invalid for a {size_x:g} x {size_y:g} m "
                          f"terrain: {n} samples, at most {MAX_TERRAIN_SAMPLES} (a coarser spacing "
                          f"or a smaller terrain)")
+
+
+def check_terrain_size(config: Mapping[str, Any]) -> tuple[float, float]:
+    """``terrain_size`` must be two lengths in [2, 200] m and the grid at ``terrain_spacing``
+    within :func:`check_terrain_grid`'s bounds; returns (length along x, width along y) [m]."""
+    check_pair(config, "terrain_size", 2.0, 200.0, "m", ordered=False)
+    sx, sy = (float(v) for v in config_value(config, "terrain_size"))
+    check_terrain_grid(config, sx, sy)
+    return sx, sy

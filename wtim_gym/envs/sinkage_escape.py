@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, OFF_TERRAIN_MARGIN, RoverEnv, _soil
-from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
+from wtim_gym.envs.base import OFF_TERRAIN_MARGIN, RoverEnv, _soil
+from wtim_gym.envs.config_checks import check_real, check_terrain_size
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
 
@@ -154,13 +154,11 @@ class SinkageEscapeEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
-        check_pair(c, "terrain_size", 2.0, 200.0, "m", ordered=False)
-        sx, sy = (float(v) for v in c["terrain_size"])
-        check_terrain_grid(c, sx, sy)
+        sx, _ = check_terrain_size(c)
         length = c["trap_length"]
-        if not (isinstance(length, int | float) and 0.5 <= length <= 0.9 * c["terrain_size"][0]):
+        if not (isinstance(length, int | float) and 0.5 <= length <= 0.9 * sx):
             raise ValueError(f"trap_length = {length!r} m is invalid: must be in [0.5, "
-                             f"{0.9 * c['terrain_size'][0]:g}] (0.9 x the terrain's length)")
+                             f"{0.9 * sx:g}] (0.9 x the terrain's length)")
         grade = c["exit_grade"]
         if not (isinstance(grade, int | float) and 0.0 <= grade <= 0.5 * length):
             raise ValueError(f"exit_grade = {grade!r} m is invalid: must be in [0, "
@@ -168,11 +166,7 @@ class SinkageEscapeEnv(RoverEnv):
         n1 = c["trap_n1"]
         if not (isinstance(n1, int | float) and 0.0 <= n1 <= 5.0):
             raise ValueError(f"trap_n1 = {n1!r} is invalid: must be in [0, 5]")
-        n0 = _soil(c["trap_soil"]).n
-        if n0 + n1 > MAX_SINKAGE_EXPONENT:
-            raise ValueError(f"trap_n1 = {n1!r} is invalid for trap_soil {c['trap_soil']!r} "
-                             f"(n = {n0:g}): n + trap_n1 must be <= {MAX_SINKAGE_EXPONENT:g}, "
-                             f"so trap_n1 in [0, {MAX_SINKAGE_EXPONENT - n0:g}]")
+        self._check_slip_sinkage("trap_n1", "trap_soil")
         check_real(c, "exit_margin", 0.0, 0.5 * (sx - length) - OFF_TERRAIN_MARGIN, "m",
                    why=" (the goal at least 0.5 m inside the terrain's end)")
         check_real(c, "start_sinkage", 0.0, 1.0, "wheel radii")

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, RoverEnv, _soil
-from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
+from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
 __all__ = ["SlopeTraversalEnv"]
@@ -91,19 +91,12 @@ class SlopeTraversalEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
-        check_pair(c, "terrain_size", 2.0, 200.0, "m", ordered=False)
-        sx, sy = (float(v) for v in c["terrain_size"])
-        check_terrain_grid(c, sx, sy)
+        sx, sy = check_terrain_size(c)
         check_real(c, "slope_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True,
                    allow_none=True)
         check_pair(c, "slope_range_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True)
         check_real(c, "soil_n1", 0.0, 5.0, allow_none=True)
-        if c["soil_n1"] is not None:
-            n0 = _soil(c["soil"]).n
-            if n0 + c["soil_n1"] > MAX_SINKAGE_EXPONENT:
-                raise ValueError(f"soil_n1 = {c['soil_n1']!r} is invalid for soil {c['soil']!r} "
-                                 f"(n = {n0:g}): n + soil_n1 must be <= "
-                                 f"{MAX_SINKAGE_EXPONENT:g}")
+        self._check_slip_sinkage("soil_n1", "soil")
         check_real(c, "start_distance", 0.0, sx - 2.0, "m", lo_open=True,
                    why=" (the goal at least 0.5 m inside the terrain)")
         check_real(c, "goal_offset", -(sy - 2.0), sy - 2.0, "m",
