@@ -400,9 +400,6 @@ def format_markdown(results: dict[str, dict[str, Any]], title: str | None = None
     return "\n".join(lines) + "\n"
 
 
-_jsonable = jsonable  # (the name agents.power_report imports)
-
-
 def write_results(results: dict[str, dict[str, Any]], out: Path, meta: dict[str, Any],
                   traces: bool = False) -> None:
     """``results.json`` (summaries, per-episode metrics, ``meta``) and ``results.md``."""
@@ -411,7 +408,7 @@ def write_results(results: dict[str, dict[str, Any]], out: Path, meta: dict[str,
     for label, res in results.items():
         eps = [{k: v for k, v in e.items() if traces or k != "trace"} for e in res["episodes"]]
         data["controllers"][label] = {"summary": res["summary"], "episodes": eps}
-    (out / "results.json").write_text(json.dumps(_jsonable(data), indent=1))
+    (out / "results.json").write_text(json.dumps(jsonable(data), indent=1))
     md = format_markdown(results, meta.get("env_id"))
     seeds = meta.get("seeds")
     if seeds:

@@ -50,8 +50,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import positive_int, run
-from agents.evaluate import SB3Policy, _act, _jsonable, _plt, _reset_policy, make_env, make_policy
+from agents.cli import jsonable, positive_int, run
+from agents.evaluate import SB3Policy, _act, _plt, _reset_policy, make_env, make_policy
 
 __all__ = ["motor_envelope", "power_report", "record_episode"]
 
@@ -251,7 +251,7 @@ def power_report(env_id: str, policy_spec: str, out: str | Path, *, seeds: Seque
         "episodes": summaries,
         "timeseries": [{k: e[k] for k in ("time", "bus_power", *CHANNELS)} for e in eps],
     }
-    (out / "power_report.json").write_text(json.dumps(_jsonable(data)))
+    (out / "power_report.json").write_text(json.dumps(jsonable(data)))
     (out / "power_report.md").write_text(_markdown(data))
     return data
 
