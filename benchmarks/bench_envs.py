@@ -141,15 +141,14 @@ def bench_bare(env_id: str, n: int, seed: int) -> float:
     return best
 
 
-def bench_vec(env_id: str, num_envs: int, steps: int, seed: int) -> dict[str, float]:
-    """Sync vector env: env steps/s = num_envs × vector steps/s, autoreset steps excluded."""
+def bench_vec(env_id: str, num_envs: int, steps: int, seed: int,
+              sim_dt: float) -> dict[str, float]:
+    """Sync vector env: env steps/s = num_envs × vector steps/s, autoreset steps excluded;
+    ``sim_dt``: simulated seconds per env step (for the RTF)."""
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="sync")
     t0 = time.perf_counter()
     venv.reset(seed=seed)
     reset_s = time.perf_counter() - t0
-    probe = gym.make(env_id)  # (get_attr through the wrappers warns on gymnasium 0.29)
-    dt = _sim_seconds_per_step(probe)
-    probe.close()
     acts = _actions(venv.action_space, steps, seed)
     done_prev = np.zeros(num_envs, dtype=bool)
     elapsed = 0.0
@@ -166,7 +165,7 @@ def bench_vec(env_id: str, num_envs: int, steps: int, seed: int) -> dict[str, fl
         done_prev = term | trunc
     venv.close()
     return {"step_s": elapsed / counted, "env_steps_per_s": num_envs * counted / elapsed,
-            "rtf": num_envs * counted * dt / elapsed, "reset_s": reset_s}
+            "rtf": num_envs * counted * sim_dt / elapsed, "reset_s": reset_s}
 
 
 def _best(fn, repeats: int, key: str, *args):
@@ -216,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{1e3 * single['step_s']:>8.3f} {single['step_s'] / bare_env_step:>7.1f} "
               f"{share:>9.0%} {1e3 * single['reset_s']:>9.1f} {with_resets:>9.0f}")
         for n in (2, 4):
-            v = _best(bench_vec, args.repeats, "step_s", env_id, n, args.steps, args.seed)
+            v = _best(bench_vec, args.repeats, "step_s", env_id, n, args.steps, args.seed,
+                      frame_skip * physics_dt)
             per_env = v["step_s"] / n
             print(f"{'':<28} {f'sync {n}':<7} {v['env_steps_per_s']:>11.0f} {v['rtf']:>7.1f} "
                   f"{1e3 * per_env:>8.3f} {per_env / bare_env_step:>7.1f} {'':>9} "
