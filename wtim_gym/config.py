@@ -103,7 +103,7 @@ _EXPERIMENT_KEYS = frozenset({
 })
 _CASE_KEYS = frozenset({"label", "wheel", "options"})
 
-_KINDS = ("soils", "wheels", "experiments", "envs")
+_KINDS = ("soils", "wheels", "experiments", "envs", "rovers")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -168,7 +168,7 @@ def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 def list_configs(kind: str) -> list[str]:
     """Names (file stems, sorted) of the shipped configs of one kind: soils, wheels, experiments,
-    envs."""
+    envs, rovers."""
     if kind not in _KINDS:
         raise ValueError(f"unknown config kind {kind!r}; expected one of {', '.join(_KINDS)}")
     d = config_dir() / kind

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from wtim_gym.config import ConfigNotFoundError
+from wtim_gym.config import config_path, list_configs
 from wtim_gym.sim.motor import (
     MotorParams,
     SpeedLoopGains,
@@ -477,32 +477,15 @@ def rover_config_from_mapping(data: Mapping[str, Any], *, src: str = "rover") ->
     )
 
 
-def _rovers_dir() -> Path:
-    from wtim_gym.config import config_dir
-
-    return config_dir() / "rovers"
-
-
 def list_rovers() -> list[str]:
     """Names of the rover files under ``configs/rovers``."""
-    d = _rovers_dir()
-    return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
+    return list_configs("rovers")
 
 
 def rover_config_path(name_or_path: str | os.PathLike[str]) -> Path:
-    """Resolve a rover name (``"husky"``) or a path to an existing YAML file."""
-    s = os.fspath(name_or_path)
-    if isinstance(name_or_path, os.PathLike) or "/" in s or os.sep in s or s.endswith(
-            (".yaml", ".yml")):
-        p = Path(s).expanduser()
-        if not p.is_file():
-            raise ConfigNotFoundError(f"rover config file not found: {p}")
-        return p
-    p = _rovers_dir() / f"{s}.yaml"
-    if not p.is_file():
-        raise ConfigNotFoundError(f"no rover named {s!r}; available: "
-                                f"{', '.join(list_rovers()) or '(none)'}")
-    return p
+    """Resolve a rover name (``"husky"``) or a path to an existing YAML file (else
+    :class:`~wtim_gym.config.ConfigNotFoundError` listing the rovers there are)."""
+    return config_path("rovers", name_or_path)
 
 
 def _extend(base: Mapping[str, Any], update: Mapping[str, Any]) -> dict[str, Any]:
