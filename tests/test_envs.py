@@ -387,7 +387,8 @@ def test_human_render_without_display_fails_cleanly():
 def test_human_render_in_pybullets_gui_matches_direct():
     """render_mode="human" on a virtual display: PyBullet's GUI client (connection method 1)
     with the heightfield shown from the start, one client for both episodes, disconnected by
-    close(), and the episode bit-identical to the DIRECT one (the GUI only shows it)."""
+    close(), and the episode bit-identical to the DIRECT one (the GUI only shows it; the GUI
+    client steps in Python, the DIRECT one inside PyBullet)."""
     code = (
         "import numpy as np, gymnasium as gym, wtim_gym\n"
         "env = gym.make('wtim_gym/SinkageEscape-v0', render_mode='human')\n"
@@ -395,19 +396,21 @@ def test_human_render_in_pybullets_gui_matches_direct():
         "    env.reset(seed=1)\n"
         "    u = env.unwrapped; p, cid = u.sim.p, u.sim.cid\n"
         "    print('GUI', p.getConnectionInfo(physicsClientId=cid)['connectionMethod'], cid,\n"
-        "          p.getNumBodies(physicsClientId=cid))\n"
+        "          p.getNumBodies(physicsClientId=cid), u.sim.bullet_loop)\n"
         "    for t in range(10): obs, *_ = env.step(np.full(4, 0.5, np.float32))\n"
         "env.close()\n"
         "print('CLOSED', p.isConnected(physicsClientId=cid))\n"
         "d = gym.make('wtim_gym/SinkageEscape-v0'); d.reset(seed=1)\n"
         "for t in range(10): o2, *_ = d.step(np.full(4, 0.5, np.float32))\n"
-        "print('SAME', np.array_equal(obs, o2))\n"
+        "print('SAME', np.array_equal(obs, o2), d.unwrapped.sim.bullet_loop)\n"
     )
     out = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 640x480x24", sys.executable, "-c",
                           code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     lines = [ln for ln in out.stdout.splitlines() if ln.split(" ")[0] in ("GUI", "CLOSED", "SAME")]
     assert out.returncode == 0, out.stderr[-500:]
-    assert lines == ["GUI 1 0 2", "GUI 1 0 2", "CLOSED 0", "SAME True"], out.stdout[-500:]
+    # the GUI steps in Python, DIRECT inside PyBullet (Simulation.bullet_loop): the same motion
+    assert lines == ["GUI 1 0 2 False", "GUI 1 0 2 False", "CLOSED 0", "SAME True True"], \
+        out.stdout[-500:]
 
 
 # ---------------------------------------------------------------------------- API contract

@@ -12,6 +12,15 @@ force and torque comes from the C core. One physics step (the hot path, ``_physi
    command, :class:`~wtim_gym.sim.motor.MotorBank`, at the physics rate);
 4. ``stepSimulation``; 5. ``Coupler.deform``: ruts and digging on the shared height grid.
 
+A rigid chassis (Husky, UGV) takes a shorter path: its wheels' states come from the base's pose
+and velocity and the joint speeds (three reads), its soil forces go on the base lumped (two
+writes) with the joint torques (one), and in a DIRECT connection the whole loop of
+:meth:`Simulation.step` runs inside PyBullet: ``_wtim_sim`` is also a PyBullet plugin, and one
+``executePluginCommand`` issues those Bullet commands through Bullet's C API, with one state
+request for the three reads (``Simulation.bullet_loop``; the same commands with the same
+doubles, so the motion is bit-identical to the Python loop, which the GUI and articulated
+rovers use).
+
 Time step. Bullet holds external forces constant over a step, so the soil model runs once per
 step (default ``dt = 1/400 s``; 1/200 s is stable for the shipped Husky and UGV). The motor
 torque is made semi-implicit in C (backward Euler on the motor's and the soil's torque slopes
@@ -30,7 +39,10 @@ Frames: world Σ0 (x forward at yaw 0, y left, z up). Body frame: the base's ine
 
 from __future__ import annotations
 
+import functools
 import math
+import os
+import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -184,6 +196,14 @@ class Simulation:
             that a wheel at creep speed, whose slip ratio swings with mm/s of chassis motion,
             does not soften its soil by ~10x within one step (default 1 radius, about the
             contact length); 0 is the core's instantaneous law.
+        bullet_loop: run the physics steps inside PyBullet (``_wtim_sim`` is also a PyBullet
+            plugin: one ``executePluginCommand`` runs a whole :meth:`step` through Bullet's C
+            API, ~6 µs per physics step less than a Python call per Bullet command; the same
+            commands in the same order, so the motion is bit-identical). None (default):
+            wherever it works (a DIRECT connection, a rigid chassis, the PyBullet API version
+            it was built for), unless the environment variable ``WTIM_GYM_BULLET_LOOP=0``;
+            False: the Python loop; True: ValueError where it does not work.
+            :attr:`bullet_loop` says which runs.
     """
 
     def __init__(self, rover: str | RoverConfig = "husky", terrain: Terrain | None = None, *,
@@ -191,7 +211,8 @@ class Simulation:
                  control: str = "speed", start: Sequence[float] = (0.0, 0.0, 0.0),
                  gui: bool = False, belly: bool = True, gravity: float = GRAVITY,
                  damping_ratio: float = 1.0, slip_sinkage_length: float = 1.0,
-                 client: tuple[Any, int] | None = None) -> None:
+                 client: tuple[Any, int] | None = None,
+                 bullet_loop: bool | None = None) -> None:
         if not (math.isfinite(dt) and 1e-4 <= dt <= 0.05):
             raise ValueError(f"dt = {dt!r} s is invalid: must be in [1e-4, 0.05]")
         check_slip_sinkage_length(slip_sinkage_length)
@@ -262,6 +283,8 @@ class Simulation:
         if self._lumped:
             self._setup_rigid()
         self._cmd = np.zeros(len(self._driven))  # changed in place: the step closure holds it
+        #: True where the physics steps run inside PyBullet (``bullet_loop``)
+        self.bullet_loop: bool = self._attach_bullet_loop(bullet_loop)
         self._lumped_run = self._make_lumped_run()
         # the snapshot shared inside a cached_readout() block (None outside: fresh reads)
         self._memo_on = False
@@ -648,6 +671,44 @@ class Simulation:
         lumped mode; the same motion with 3 Bullet calls instead of 2n + 1)."""
         self._lumped_run(1)
 
+    def _bullet_loop_unavailable(self) -> str | None:
+        """Why the physics steps cannot run inside PyBullet here, or None."""
+        p = self.p
+        if not self._lumped:
+            return "only a rigid chassis with a motor on every wheel steps inside PyBullet"
+        if sys.platform == "win32":
+            return "Bullet's C API is not resolved on Windows"
+        if p.getConnectionInfo(physicsClientId=self.cid)["connectionMethod"] != p.DIRECT:
+            return "only a DIRECT connection runs the plugin in this process"
+        if p.getAPIVersion() != _wtim_sim.BULLET_API_VERSION:
+            return (f"pybullet's API version {p.getAPIVersion()} is not the one the plugin was "
+                    f"built for ({_wtim_sim.BULLET_API_VERSION})")
+        return None
+
+    def _attach_bullet_loop(self, want: bool | None) -> bool:
+        """Load ``_wtim_sim`` as a PyBullet plugin on this client and attach the coupler to it
+        (``bullet_loop``); returns whether the physics steps run inside PyBullet."""
+        if want is False or (want is None and os.environ.get("WTIM_GYM_BULLET_LOOP") == "0"):
+            return False
+        why = self._bullet_loop_unavailable()
+        if why is None:
+            p, cid, body = self.p, self.cid, self.rover.body
+            plugin = p.loadPlugin(_wtim_sim.__file__, "_wtim_gym", physicsClientId=cid)
+            if plugin < 0:
+                why = "pybullet could not load the plugin"
+            else:
+                joints = [p.getJointInfo(body, j, physicsClientId=cid) for j in self._driven]
+                execute = functools.partial(p.executePluginCommand, plugin,
+                                            physicsClientId=cid)
+                try:
+                    self._coupler.bullet_attach(p.__file__, body, [j[4] for j in joints],
+                                                p.WORLD_FRAME, p.TORQUE_CONTROL, execute)
+                except ValueError as exc:
+                    why = str(exc)
+        if why is not None and want:
+            raise ValueError(f"bullet_loop=True is not possible here: {why}")
+        return why is None
+
     def _make_lumped_run(self) -> Callable[[int], None]:
         """``run(n)``: n lumped physics steps, as a closure over the bound Bullet and coupler
         calls, the soil and motor models in one (``Coupler.rigid_step``), the bookkeeping of
@@ -665,6 +726,8 @@ class Simulation:
         soil_and_motors, deform = coupler.rigid_step, coupler.deform
         driven, cmd, mode, dt = self._driven, self._cmd, self._mode, self.dt
         wf, torque_control, hypot = p.WORLD_FRAME, p.TORQUE_CONTROL, math.hypot
+        if self.bullet_loop:
+            return self._make_bullet_run()
 
         def run(n: int) -> None:
             # _after_step's sums, in the same order, in locals
@@ -692,6 +755,36 @@ class Simulation:
                     t += dt
             finally:  # the steps done count, also when one failed
                 if t != self.time:  # a step ran (stepped the ruts)
+                    self._heightfield_dirty = True
+                self.dug_volume, self._path, self._path_t, self.time, self._last_base = (
+                    dug, path, path_t, t, last)
+
+        return run
+
+    def _make_bullet_run(self) -> Callable[[int], None]:
+        """``run(n)`` of :meth:`_make_lumped_run` with the n physics steps inside PyBullet
+        (``Coupler.bullet_run``): the same calls in C, and the same bookkeeping after them in
+        the same order."""
+        bullet_run, cmd, mode, dt = self._coupler.bullet_run, self._cmd, self._mode, self.dt
+        hypot = math.hypot
+
+        def run(n: int) -> None:
+            dug, path, path_t, t, last = (self.dug_volume, self._path, self._path_t, self.time,
+                                          self._last_base)
+            try:
+                deformed, positions, error = bullet_run(n, cmd, mode, dt, self.belly_enabled)
+                for d, base_pos in zip(deformed, positions, strict=True):
+                    dug += d
+                    path += hypot(base_pos[0] - last[0], base_pos[1] - last[1])
+                    path_t += dt
+                    last = base_pos
+                    t += dt
+                if isinstance(error, ValueError):
+                    raise _diverged(error) from None
+                if error is not None:
+                    raise error
+            finally:  # the steps done count, also when one failed
+                if t != self.time:
                     self._heightfield_dirty = True
                 self.dug_volume, self._path, self._path_t, self.time, self._last_base = (
                     dug, path, path_t, t, last)

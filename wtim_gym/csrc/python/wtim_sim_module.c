@@ -14,6 +14,7 @@
 #include <string.h>
 
 #include "wtim.h"
+#include "wtim_bullet.h"
 #include "wtim_format_error.h"
 
 /* rates per wheel in the articulated suspension's coupled step (mobility_step): travel along
@@ -95,6 +96,14 @@ typedef struct {
   int nm;
   double* mp;                         /* (nm, MP_N) parameters, see MP_* */
   double* ms;                         /* (nm, MS_N) state and outputs, see MS_* */
+  /* physics steps inside PyBullet (bullet_attach, bullet_run; wtim_bullet.h) */
+  wtimBulletApi* bullet;              /* Bullet's C API, NULL until bullet_attach          */
+  int bullet_body;                    /* the rover's Bullet body id                        */
+  int bullet_wf, bullet_tm;           /* pybullet.WORLD_FRAME, pybullet.TORQUE_CONTROL     */
+  int bullet_nu;                      /* velocity-state size the u indices need            */
+  int* bullet_u;                      /* (nm,) u (velocity) index of each driven joint     */
+  double* bullet_tau;                 /* (nm,) scratch: joint torques [N m]                */
+  PyObject* bullet_exec;              /* callable() -> int: executePluginCommand          */
 } Coupler;
 
 enum { MP_KT, MP_R, MP_N, MP_ETA, MP_VMAX, MP_IMAX, MP_VISC, MP_COUL, MP_OEPS, MP_KP, MP_KI,
@@ -148,6 +157,10 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->belly_shear);
   PyMem_Free(self->mp);
   PyMem_Free(self->ms);
+  PyMem_Free(self->bullet);
+  PyMem_Free(self->bullet_u);
+  PyMem_Free(self->bullet_tau);
+  Py_XDECREF(self->bullet_exec);
   Py_TYPE(self)->tp_free((PyObject*)self);
 }
 
@@ -343,6 +356,28 @@ static int joint_speed(PyObject* js, double* w) {
   }
   *w = PyFloat_AsDouble(PyTuple_GET_ITEM(js, 1));
   return *w == -1.0 && PyErr_Occurred() ? -1 : 0;
+}
+
+/* The joints' speeds (entry 1 of each getJointState tuple) into w (count entries):
+ * 0, or -1 with an exception set. */
+static int joint_speeds(PyObject* joint_states, int count, const char* what, double* w) {
+  PyObject* f = PySequence_Fast(joint_states, "joint_states must be a sequence");
+  int k;
+  if (!f) return -1;
+  if (PySequence_Fast_GET_SIZE(f) != count) {
+    PyErr_Format(PyExc_ValueError, "joint_states has %zd entries for %d %s",
+                 PySequence_Fast_GET_SIZE(f), count, what);
+    Py_DECREF(f);
+    return -1;
+  }
+  for (k = 0; k < count; k++) {
+    if (joint_speed(PySequence_Fast_GET_ITEM(f, k), w + k) < 0) {
+      Py_DECREF(f);
+      return -1;
+    }
+  }
+  Py_DECREF(f);
+  return 0;
 }
 
 static void quat_rotate(const double q[4], const double v[3], double out[3]) {
@@ -664,12 +699,46 @@ PyDoc_STRVAR(compute_rigid_doc,
              "moving at base_lin + base_ang x (R offset), spinning at base_ang + qdot R axle.\n"
              "The same states as getLinkStates' (to round-off), without its forward kinematics.");
 
-static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+/* compute_rigid on C arrays: the base's position [m], quaternion (x, y, z, w), linear and
+ * angular velocity [m/s, rad/s] (world frame, centre of mass) and qdj, the speeds [rad/s] of
+ * the joint states compute_rigid's list holds (rigid_joint indexes it).  0, or -1 with an
+ * exception set. */
+static int compute_rigid_core(Coupler* self, const double bp[3], const double bq[4],
+                              const double bl[3], const double ba[3], const double* qdj) {
   const int n = self->n;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n;
-  double bp[3], bq[4], bl[3], ba[3];
-  PyObject* f;
   int i;
+  if (!self->rigid) {
+    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
+    return -1;
+  }
+  for (i = 0; i < n; i++) {
+    double r[3];
+    const double qd = qdj[self->rigid_joint[i]];
+    int k;
+    quat_rotate(bq, self->rigid + 6 * i, r);
+    quat_rotate(bq, self->rigid + 6 * i + 3, axle + 3 * i);
+    for (k = 0; k < 3; k++) pos[3 * i + k] = bp[k] + r[k];
+    v[3 * i] = bl[0] + ba[1] * r[2] - ba[2] * r[1];
+    v[3 * i + 1] = bl[1] + ba[2] * r[0] - ba[0] * r[2];
+    v[3 * i + 2] = bl[2] + ba[0] * r[1] - ba[1] * r[0];
+    for (k = 0; k < 3; k++) w[3 * i + k] = ba[k] + qd * axle[3 * i + k];
+  }
+  return compute_core(self);
+}
+
+/* The base's pose and velocity from rigid_step's / compute_rigid's first four arguments. */
+static int read_base(PyObject* const* args, double bp[3], double bq[4], double bl[3],
+                     double ba[3]) {
+  return read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 ||
+                 read_vec(args[2], bl, 3) < 0 || read_vec(args[3], ba, 3) < 0
+             ? -1
+             : 0;
+}
+
+static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  double bp[3], bq[4], bl[3], ba[3], *qdj;
+  int st;
   if (nargs != 5) {
     PyErr_SetString(PyExc_TypeError,
                     "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states)");
@@ -679,34 +748,13 @@ static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_
     PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
     return NULL;
   }
-  if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 ||
-      read_vec(args[2], bl, 3) < 0 || read_vec(args[3], ba, 3) < 0)
-    return NULL;
-  f = PySequence_Fast(args[4], "joint_states must be a sequence");
-  if (!f) return NULL;
-  if (PySequence_Fast_GET_SIZE(f) != n) {
-    PyErr_Format(PyExc_ValueError, "joint_states has %zd entries; this rover has %d wheels",
-                 PySequence_Fast_GET_SIZE(f), n);
-    Py_DECREF(f);
-    return NULL;
-  }
-  for (i = 0; i < n; i++) {
-    double r[3], qd;
-    int k;
-    if (joint_speed(PySequence_Fast_GET_ITEM(f, self->rigid_joint[i]), &qd) < 0) {
-      Py_DECREF(f);
-      return NULL;
-    }
-    quat_rotate(bq, self->rigid + 6 * i, r);
-    quat_rotate(bq, self->rigid + 6 * i + 3, axle + 3 * i);
-    for (k = 0; k < 3; k++) pos[3 * i + k] = bp[k] + r[k];
-    v[3 * i] = bl[0] + ba[1] * r[2] - ba[2] * r[1];
-    v[3 * i + 1] = bl[1] + ba[2] * r[0] - ba[0] * r[2];
-    v[3 * i + 2] = bl[2] + ba[0] * r[1] - ba[1] * r[0];
-    for (k = 0; k < 3; k++) w[3 * i + k] = ba[k] + qd * axle[3 * i + k];
-  }
-  Py_DECREF(f);
-  if (compute_core(self) < 0) return NULL;
+  if (read_base(args, bp, bq, bl, ba) < 0) return NULL;
+  qdj = PyMem_Malloc(sizeof(double) * (size_t)self->n);
+  if (!qdj) return PyErr_NoMemory();
+  st = joint_speeds(args[4], self->n, "wheels", qdj) < 0 ? -1
+       : compute_rigid_core(self, bp, bq, bl, ba, qdj);
+  PyMem_Free(qdj);
+  if (st < 0) return NULL;
   Py_RETURN_NONE;
 }
 
@@ -1059,32 +1107,16 @@ PyDoc_STRVAR(belly_doc,
              "forces, and the soil's shear state advances (wtim_plate_forces_implicit; call it\n"
              "so once per physics step); otherwise the explicit, stateless ones.");
 
-static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  double bp[3], bq[4], bv[3], bw[3], dt = 0.0;
-  int k = self->nb, i, m = 0, contact, want = 1;
+/* belly() on C arrays (dt 0: explicit): the number of points in contact, or -1 with a
+ * ValueError set.  The forces stay in belly_buf (drive()'s lumped mode reads them there). */
+static int belly_core(Coupler* self, const double bp[3], const double bq[4], const double bv[3],
+                      const double bw[3], double dt) {
+  const int k = self->nb;
   double *pos, *vel, *frc;
-  PyObject *P, *F;
-  if (nargs < 4 || nargs > 6) {
-    PyErr_SetString(PyExc_TypeError,
-                    "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]])");
-    return NULL;
-  }
-  if (nargs >= 5 && (want = PyObject_IsTrue(args[4])) < 0) return NULL;
-  if (nargs == 6) {
-    dt = PyFloat_AsDouble(args[5]);
-    if (dt == -1.0 && PyErr_Occurred()) return NULL;
-    if (!(dt >= 0.0 && dt <= 1.0)) {
-      format_error(PyExc_ValueError, "belly: dt = %g s is invalid: must be in [0, 1]", dt);
-      return NULL;
-    }
-  }
-  if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0 || read_vec(args[2], bv, 3) < 0 ||
-      read_vec(args[3], bw, 3) < 0)
-    return NULL;
+  int i, contact;
   if (k == 0) {
     self->belly_fresh = 0;
-    if (!want) Py_RETURN_NONE;
-    return Py_BuildValue("(()())");
+    return 0;
   }
   pos = self->belly_buf;
   vel = pos + 3 * k;
@@ -1120,10 +1152,41 @@ static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t 
       PyErr_SetString(PyExc_ValueError,
                       "belly: the soil under the chassis has kc/width + kphi <= 0 or n <= 0, "
                       "or the base's state is not finite");
+      return -1;
+    }
+  }
+  return contact;
+}
+
+static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  double bp[3], bq[4], bv[3], bw[3], dt = 0.0;
+  int k = self->nb, i, m = 0, contact, want = 1;
+  const double *pos, *frc;
+  PyObject *P, *F;
+  if (nargs < 4 || nargs > 6) {
+    PyErr_SetString(PyExc_TypeError,
+                    "belly(base_pos, base_quat, lin_vel, ang_vel[, want_tuples[, dt]])");
+    return NULL;
+  }
+  if (nargs >= 5 && (want = PyObject_IsTrue(args[4])) < 0) return NULL;
+  if (nargs == 6) {
+    dt = PyFloat_AsDouble(args[5]);
+    if (dt == -1.0 && PyErr_Occurred()) return NULL;
+    if (!(dt >= 0.0 && dt <= 1.0)) {
+      format_error(PyExc_ValueError, "belly: dt = %g s is invalid: must be in [0, 1]", dt);
       return NULL;
     }
   }
+  if (read_base(args, bp, bq, bv, bw) < 0) return NULL;
+  contact = belly_core(self, bp, bq, bv, bw, dt);
+  if (contact < 0) return NULL;
+  if (k == 0) {
+    if (!want) Py_RETURN_NONE;
+    return Py_BuildValue("(()())");
+  }
   if (!want) Py_RETURN_NONE; /* drive()'s lumped mode takes the forces from belly_buf */
+  pos = self->belly_buf;
+  frc = pos + 6 * k;
   P = PyTuple_New(contact);
   F = PyTuple_New(contact);
   if (!P || !F) {
@@ -1890,12 +1953,115 @@ PyDoc_STRVAR(drive_doc,
              "the wheel has J_base^T T on the base coordinates plus axle.T on the joint: the\n"
              "motion is that of the per-wheel forces, with 3 Bullet calls instead of 2n+1.");
 
+/* drive()'s work on C arrays: wj (nm,) the driven joints' speeds [rad/s], cmdv (nm,) the
+ * commands; tau (nm,) out: the motor torques [N m].  com non-NULL: the lumped mode (the base's
+ * centre of mass [m], world frame), which adds each wheel's soil torque about its axle to its
+ * joint torque and sums the wheels' (and the belly's) corrected soil wrench about com into
+ * Fb [N], Tb [N m].  0, or -1 with a ValueError set. */
+static int drive_core(Coupler* self, const double* wj, const double* cmdv, int mode, double dt,
+                      const double* com, double* tau_out, double Fb[3], double Tb[3]) {
+  const int lumped = com != NULL;
+  int k;
+  if (lumped && self->nm != self->n) {
+    PyErr_Format(PyExc_ValueError, "drive: lumped mode needs one motor per wheel (%d motors, "
+                 "%d wheels)", self->nm, self->n);
+    return -1;
+  }
+  if (!self->mp) {
+    PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
+    return -1;
+  }
+  if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
+  if (mode < 0 || mode > 2 || !(dt > 0.0)) {
+    format_error(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
+    return -1;
+  }
+  if (self->mob && !lumped) {
+    /* the articulated suspension's coupled step needs every wheel's speed first */
+    double ws[64];
+    if (self->nm > 64) {
+      PyErr_Format(PyExc_ValueError, "drive: %d motors; the coupled suspension step (set_mobility)"
+                   " supports at most 64", self->nm);
+      return -1;
+    }
+    for (k = 0; k < self->nm; k++)
+      ws[k] = isfinite(wj[k]) ? wj[k] : 0.0; /* rejected by name in the loop below */
+    mobility_step(self, ws, cmdv, mode, dt);
+  }
+  for (k = 0; k < self->nm; k++) {
+    double* S = self->ms + MS_COUNT * k;
+    const double w = wj[k], c = cmdv[k];
+    if (!isfinite(w) || !isfinite(c)) {
+      format_error(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
+                   w, c);
+      return -1;
+    }
+    {
+      /* the soil's torque about this wheel's axle, from the last compute() */
+      const double* P = self->mp + MP_COUNT * k;
+      const int wi = (int)P[MP_WHEEL];
+      const double* ax = self->buf + 3 * self->n + 3 * wi;
+      const double* tq = self->buf + 15 * self->n + 3 * wi;
+      const double text = self->have_state ? ax[0] * tq[0] + ax[1] * tq[1] + ax[2] * tq[2] : 0.0;
+      tau_out[k] = motor_step(self, wi, P, S, mode, c, w, dt, text);
+    }
+    if (S[MS_POWER] >= 0.0)
+      S[MS_EPOS] += S[MS_POWER] * dt;
+    else
+      S[MS_ENEG] += S[MS_POWER] * dt;
+  }
+  if (!lumped) {
+    mobility_applied(self);
+    return 0;
+  }
+  {
+    int i;
+    for (k = 0; k < 3; k++) Fb[k] = Tb[k] = 0.0;
+    for (k = 0; k < self->nm; k++) {
+      const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
+      const double* p = self->buf + 3 * wi;
+      const double* ax = self->buf + 3 * self->n + 3 * wi;
+      const double* f0 = self->buf + 12 * self->n + 3 * wi;
+      const double* t0 = self->buf + 15 * self->n + 3 * wi;
+      const double* c = self->corr + 6 * wi;
+      const double ft[3] = {f0[0] + c[0], f0[1] + c[1], f0[2] + c[2]};
+      const double tt[3] = {t0[0] + c[3], t0[1] + c[4], t0[2] + c[5]};
+      const double r[3] = {p[0] - com[0], p[1] - com[1], p[2] - com[2]};
+      const double ta = ax[0] * tt[0] + ax[1] * tt[1] + ax[2] * tt[2];
+      tau_out[k] = tau_out[k] + ta;
+      wrench_add(Fb, Tb, r, ft, tt);
+    }
+    if (self->belly_fresh) {
+      const double* pos = self->belly_buf;
+      const double* frc = pos + 6 * self->nb;
+      for (i = 0; i < self->nb; i++) {
+        const double* pf = frc + 3 * i;
+        const double r[3] = {pos[3 * i] - com[0], pos[3 * i + 1] - com[1],
+                             pos[3 * i + 2] - com[2]};
+        wrench_add(Fb, Tb, r, pf, NULL);
+      }
+    }
+  }
+  return 0;
+}
+
+/* commands: a C-contiguous float64 array of shape (nm,), or NULL with a ValueError set. */
+static const double* command_data(const Coupler* self, PyObject* a) {
+  if (!PyArray_Check(a) || PyArray_TYPE((PyArrayObject*)a) != NPY_DOUBLE ||
+      PyArray_NDIM((PyArrayObject*)a) != 1 || PyArray_DIM((PyArrayObject*)a, 0) != self->nm ||
+      !PyArray_ISCARRAY_RO((PyArrayObject*)a)) {
+    PyErr_Format(PyExc_ValueError, "commands must be a float64 array of shape (%d,)", self->nm);
+    return NULL;
+  }
+  return (const double*)PyArray_DATA((PyArrayObject*)a);
+}
+
 static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyObject *f, *out;
-  PyArrayObject* cmd;
+  PyObject* out;
+  const double* cmdv;
+  double com[3], Fb[3], Tb[3], *w, *tau;
   int mode, k;
   double dt;
-  double com[3];
   const int lumped = nargs == 5;
   if (nargs != 4 && nargs != 5) {
     PyErr_SetString(PyExc_TypeError, "drive(joint_states, commands, mode, dt[, com])");
@@ -1913,113 +2079,27 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
     return NULL;
   }
-  if (!PyArray_Check(args[1]) || PyArray_TYPE((PyArrayObject*)args[1]) != NPY_DOUBLE ||
-      PyArray_NDIM((PyArrayObject*)args[1]) != 1 ||
-      PyArray_DIM((PyArrayObject*)args[1], 0) != self->nm ||
-      !PyArray_ISCARRAY_RO((PyArrayObject*)args[1])) {
-    PyErr_Format(PyExc_ValueError, "commands must be a float64 array of shape (%d,)", self->nm);
-    return NULL;
-  }
-  cmd = (PyArrayObject*)args[1];
+  if (!(cmdv = command_data(self, args[1]))) return NULL;
   mode = (int)PyLong_AsLong(args[2]);
   dt = PyFloat_AsDouble(args[3]);
   if (PyErr_Occurred()) return NULL;
-  if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
-  if (mode < 0 || mode > 2 || !(dt > 0.0)) {
-    format_error(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
+  w = PyMem_Malloc(sizeof(double) * 2 * (size_t)self->nm);
+  if (!w) return PyErr_NoMemory();
+  tau = w + self->nm;
+  if (joint_speeds(args[0], self->nm, "motors", w) < 0 ||
+      drive_core(self, w, cmdv, mode, dt, lumped ? com : NULL, tau, Fb, Tb) < 0) {
+    PyMem_Free(w);
     return NULL;
-  }
-  f = PySequence_Fast(args[0], "joint_states must be a sequence");
-  if (!f) return NULL;
-  if (PySequence_Fast_GET_SIZE(f) != self->nm) {
-    Py_DECREF(f);
-    PyErr_Format(PyExc_ValueError, "joint_states has %zd entries for %d motors",
-                 PySequence_Fast_GET_SIZE(f), self->nm);
-    return NULL;
-  }
-  if (self->mob && !lumped) {
-    /* the articulated suspension's coupled step needs every wheel's speed first */
-    double ws[64];
-    if (self->nm > 64) {
-      Py_DECREF(f);
-      PyErr_Format(PyExc_ValueError, "drive: %d motors; the coupled suspension step (set_mobility)"
-                   " supports at most 64", self->nm);
-      return NULL;
-    }
-    for (k = 0; k < self->nm; k++) {
-      if (joint_speed(PySequence_Fast_GET_ITEM(f, k), ws + k) < 0) {
-        Py_DECREF(f);
-        return NULL;
-      }
-      if (!isfinite(ws[k])) ws[k] = 0.0; /* rejected by name in the loop below */
-    }
-    mobility_step(self, ws, (const double*)PyArray_DATA(cmd), mode, dt);
   }
   out = PyTuple_New(self->nm);
-  if (!out) {
-    Py_DECREF(f);
-    return NULL;
+  for (k = 0; out && k < self->nm; k++) {
+    PyObject* x = PyFloat_FromDouble(tau[k]);
+    if (!x) Py_CLEAR(out);
+    else PyTuple_SET_ITEM(out, k, x);
   }
-  for (k = 0; k < self->nm; k++) {
-    double w, tau, *S = self->ms + MS_COUNT * k;
-    const double c = ((const double*)PyArray_DATA(cmd))[k];
-    if (joint_speed(PySequence_Fast_GET_ITEM(f, k), &w) < 0) goto fail;
-    if (!isfinite(w) || !isfinite(c)) {
-      format_error(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
-                   w, c);
-      goto fail;
-    }
-    {
-      /* the soil's torque about this wheel's axle, from the last compute() */
-      const double* P = self->mp + MP_COUNT * k;
-      const int wi = (int)P[MP_WHEEL];
-      const double* ax = self->buf + 3 * self->n + 3 * wi;
-      const double* tq = self->buf + 15 * self->n + 3 * wi;
-      const double text = self->have_state ? ax[0] * tq[0] + ax[1] * tq[1] + ax[2] * tq[2] : 0.0;
-      tau = motor_step(self, wi, P, S, mode, c, w, dt, text);
-    }
-    if (S[MS_POWER] >= 0.0)
-      S[MS_EPOS] += S[MS_POWER] * dt;
-    else
-      S[MS_ENEG] += S[MS_POWER] * dt;
-    PyTuple_SET_ITEM(out, k, PyFloat_FromDouble(tau));
-  }
-  Py_DECREF(f);
-  if (!lumped) mobility_applied(self);
-  if (lumped) {
-    double Fb[3] = {0.0, 0.0, 0.0}, Tb[3] = {0.0, 0.0, 0.0};
-    int i;
-    for (k = 0; k < self->nm; k++) {
-      const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
-      const double* p = self->buf + 3 * wi;
-      const double* ax = self->buf + 3 * self->n + 3 * wi;
-      const double* f0 = self->buf + 12 * self->n + 3 * wi;
-      const double* t0 = self->buf + 15 * self->n + 3 * wi;
-      const double* c = self->corr + 6 * wi;
-      const double ft[3] = {f0[0] + c[0], f0[1] + c[1], f0[2] + c[2]};
-      const double tt[3] = {t0[0] + c[3], t0[1] + c[4], t0[2] + c[5]};
-      const double r[3] = {p[0] - com[0], p[1] - com[1], p[2] - com[2]};
-      const double ta = ax[0] * tt[0] + ax[1] * tt[1] + ax[2] * tt[2];
-      PyObject* jt = PyFloat_FromDouble(PyFloat_AS_DOUBLE(PyTuple_GET_ITEM(out, k)) + ta);
-      if (!jt) {
-        Py_DECREF(out);
-        return NULL;
-      }
-      Py_SETREF(((PyTupleObject*)out)->ob_item[k], jt);
-      wrench_add(Fb, Tb, r, ft, tt);
-    }
-    if (self->belly_fresh) {
-      const double* pos = self->belly_buf;
-      const double* frc = pos + 6 * self->nb;
-      for (i = 0; i < self->nb; i++) {
-        const double* pf = frc + 3 * i;
-        const double r[3] = {pos[3 * i] - com[0], pos[3 * i + 1] - com[1],
-                             pos[3 * i + 2] - com[2]};
-        wrench_add(Fb, Tb, r, pf, NULL);
-      }
-    }
-    return Py_BuildValue("(NNN)", out, tuple3(Fb), tuple3(Tb));
-  }
+  PyMem_Free(w);
+  if (!out) return NULL;
+  if (lumped) return Py_BuildValue("(NNN)", out, tuple3(Fb), tuple3(Tb));
   {
     /* the soil-force corrections of the coupled step, per wheel (zero where none) */
     PyObject *cf = PyTuple_New(self->n), *ct = PyTuple_New(self->n);
@@ -2041,10 +2121,6 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     }
     return Py_BuildValue("(NNN)", out, cf, ct);
   }
-fail:
-  Py_DECREF(f);
-  Py_DECREF(out);
-  return NULL;
 }
 
 PyDoc_STRVAR(motor_state_doc,
@@ -2080,15 +2156,11 @@ PyDoc_STRVAR(belly_near_doc,
              "Whether any belly sample point is within 2 cm of the tangent plane of the soil\n"
              "under the base (cheap; lets the caller skip belly() and its velocity query).");
 
-static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  double bp[3], bq[4], hz, N[3], d, lowest = 1e300, extent = 0.0;
+/* belly_near() on C arrays: 1 near the soil, 0 clear of it (its shear state then reset). */
+static int belly_near_core(Coupler* self, const double bp[3], const double bq[4]) {
+  double hz, N[3], d, lowest = 1e300, extent = 0.0;
   int i;
-  if (nargs != 2) {
-    PyErr_SetString(PyExc_TypeError, "belly_near(base_pos, base_quat)");
-    return NULL;
-  }
-  if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0) return NULL;
-  if (self->nb == 0) Py_RETURN_FALSE;
+  if (self->nb == 0) return 0;
   self->grid.h = (const double*)PyArray_DATA(self->heights);
   wtim_grid_query(&self->grid, bp[0], bp[1], &hz, N);
   d = (bp[2] - hz) * N[2];
@@ -2102,10 +2174,20 @@ static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssi
   }
   /* curvature of the ground within the footprint is not in the tangent plane: allow the
    * height range of the grid over the footprint's radius at the local slope, plus 2 cm */
-  if (lowest < 0.02 + sqrt(extent) * sqrt(1.0 - N[2] * N[2])) Py_RETURN_TRUE;
+  if (lowest < 0.02 + sqrt(extent) * sqrt(1.0 - N[2] * N[2])) return 1;
   /* clear of the soil: the next contact shears unsheared soil */
   if (self->belly_shear) memset(self->belly_shear, 0, sizeof(double) * 3 * self->nb);
-  Py_RETURN_FALSE;
+  return 0;
+}
+
+static PyObject* coupler_belly_near(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  double bp[3], bq[4];
+  if (nargs != 2) {
+    PyErr_SetString(PyExc_TypeError, "belly_near(base_pos, base_quat)");
+    return NULL;
+  }
+  if (read_vec(args[0], bp, 3) < 0 || read_vec(args[1], bq, 4) < 0) return NULL;
+  return PyBool_FromLong(belly_near_core(self, bp, bq));
 }
 
 PyDoc_STRVAR(belly_state_doc,
@@ -2165,43 +2247,322 @@ static void reraise_as(PyObject* type, const char* prefix) {
   Py_XDECREF(ex_tb);
 }
 
+/* rigid_step on C arrays (read_base's base state, compute_rigid_core's joint speeds qdj, the
+ * commands cmdv): the motor torques tau (nm,) [N m] and the base wrench F [N], T [N m] to
+ * apply at its centre of mass.  0, or -1 with SoilModelError or MotorModelError set. */
+static int rigid_step_core(Coupler* self, const double bp[3], const double bq[4],
+                           const double bl[3], const double ba[3], const double* qdj,
+                           const double* cmdv, int mode, double dt, int belly, double* tau,
+                           double F[3], double T[3]) {
+  if (compute_rigid_core(self, bp, bq, bl, ba, qdj) < 0) goto soil_error;
+  if (belly && belly_near_core(self, bp, bq)) {
+    if (!(dt >= 0.0 && dt <= 1.0)) {
+      format_error(PyExc_ValueError, "belly: dt = %g s is invalid: must be in [0, 1]", dt);
+      goto soil_error;
+    }
+    if (belly_core(self, bp, bq, bl, ba, dt) < 0) goto soil_error;
+  }
+  /* drive() takes the same joint states (one motor per wheel, in compute_rigid's order) */
+  if (drive_core(self, qdj, cmdv, mode, dt, bp, tau, F, T) < 0) {
+    reraise_as(MotorModelError, "motor: ");
+    return -1;
+  }
+  return 0;
+soil_error:
+  reraise_as(SoilModelError, "soil: ");
+  return -1;
+}
+
 static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
-  PyObject* r;
+  double bp[3], bq[4], bl[3], ba[3], F[3], T[3], *qdj, *tau;
+  const double* cmdv;
+  PyObject* out;
+  int belly, mode, k, st;
+  double dt;
   if (nargs != 9) {
     PyErr_SetString(PyExc_TypeError,
                     "rigid_step(base_pos, base_quat, base_lin, base_ang, joint_states, commands, "
                     "mode, dt, belly)");
     return NULL;
   }
-  r = coupler_compute_rigid(self, args, 5);
-  if (!r) goto soil_error;
-  Py_DECREF(r);
-  {
-    const int want_belly = PyObject_IsTrue(args[8]);
-    if (want_belly < 0) return NULL;
-    if (want_belly) {
-      PyObject* near = coupler_belly_near(self, args, 2);
-      if (!near) goto soil_error;
-      if (near == Py_True) {
-        PyObject* bargs[6] = {args[0], args[1], args[2], args[3], Py_False, args[7]};
-        Py_DECREF(near);
-        r = coupler_belly(self, bargs, 6);
-        if (!r) goto soil_error;
-        Py_DECREF(r);
-      } else {
-        Py_DECREF(near);
-      }
+  if (!self->rigid) {
+    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
+    reraise_as(SoilModelError, "soil: ");
+    return NULL;
+  }
+  if (read_base(args, bp, bq, bl, ba) < 0) {
+    reraise_as(SoilModelError, "soil: ");
+    return NULL;
+  }
+  if ((belly = PyObject_IsTrue(args[8])) < 0) return NULL;
+  if (!(cmdv = command_data(self, args[5]))) {
+    reraise_as(MotorModelError, "motor: ");
+    return NULL;
+  }
+  mode = (int)PyLong_AsLong(args[6]);
+  dt = PyFloat_AsDouble(args[7]);
+  if (PyErr_Occurred()) return NULL;
+  qdj = PyMem_Malloc(sizeof(double) * 2 * (size_t)(self->n > self->nm ? self->n : self->nm));
+  if (!qdj) return PyErr_NoMemory();
+  tau = qdj + (self->n > self->nm ? self->n : self->nm);
+  if (joint_speeds(args[4], self->n, "wheels", qdj) < 0) {
+    reraise_as(SoilModelError, "soil: ");
+    st = -1;
+  } else {
+    st = rigid_step_core(self, bp, bq, bl, ba, qdj, cmdv, mode, dt, belly, tau, F, T);
+  }
+  out = NULL;
+  if (st == 0) {
+    PyObject* t = PyTuple_New(self->nm);
+    for (k = 0; t && k < self->nm; k++) {
+      PyObject* x = PyFloat_FromDouble(tau[k]);
+      if (!x) Py_CLEAR(t);
+      else PyTuple_SET_ITEM(t, k, x);
     }
+    if (t) out = Py_BuildValue("(NNN)", t, tuple3(F), tuple3(T));
   }
-  {
-    PyObject* dargs[5] = {args[4], args[5], args[6], args[7], args[0]};
-    r = coupler_drive(self, dargs, 5);
+  PyMem_Free(qdj);
+  return out;
+}
+
+/*---------------------------------------------------------------------------------------------
+ * Physics steps inside PyBullet (wtim_bullet.h): rigid_step's loop without Python per command
+ *-------------------------------------------------------------------------------------------*/
+PyDoc_STRVAR(bullet_attach_doc,
+             "bullet_attach(pybullet_path, body, u_index, world_frame, torque_mode, execute)\n\n"
+             "Let bullet_run step this rover (a rigid chassis: set_rigid, set_motors first)\n"
+             "inside PyBullet.  pybullet_path: pybullet.__file__ (its C API is resolved from\n"
+             "it); body: the rover's body id; u_index: getJointInfo's uIndex (entry 4) of\n"
+             "the driven joints, in drive()'s order; world_frame, torque_mode:\n"
+             "pybullet.WORLD_FRAME and pybullet.TORQUE_CONTROL; execute: a callable() that\n"
+             "calls pybullet.executePluginCommand for this client's loaded plugin (the\n"
+             "plugin: pybullet.loadPlugin(this module's file, '_wtim_gym')) and returns its\n"
+             "result.  ValueError if the API cannot be resolved.");
+
+static PyObject* coupler_bullet_attach(Coupler* self, PyObject* args) {
+  const char* path;
+  int body, wf, tm, i, nu = 6;
+  PyObject *uo, *exec, *uf = NULL;
+  wtimBulletApi api;
+  char msg[512];
+  if (!PyArg_ParseTuple(args, "siOiiO", &path, &body, &uo, &wf, &tm, &exec)) return NULL;
+  if (!PyCallable_Check(exec)) {
+    PyErr_SetString(PyExc_TypeError, "bullet_attach: execute must be callable");
+    return NULL;
   }
-  if (!r) reraise_as(MotorModelError, "motor: ");
-  return r;
-soil_error:
-  reraise_as(SoilModelError, "soil: ");
+  if (!self->rigid || !self->mp || self->nm != self->n) {
+    PyErr_SetString(PyExc_ValueError, "bullet_attach: a rigid chassis with one motor per wheel "
+                    "(set_rigid, set_motors) first");
+    return NULL;
+  }
+  uf = PySequence_Fast(uo, "u_index must be a sequence");
+  if (!uf) goto fail;
+  if (PySequence_Fast_GET_SIZE(uf) != self->nm) {
+    PyErr_Format(PyExc_ValueError, "bullet_attach: u_index needs %d entries", self->nm);
+    goto fail;
+  }
+  if (wtim_bullet_api_load(path, &api, msg, sizeof(msg)) < 0) {
+    PyErr_SetString(PyExc_ValueError, msg);
+    goto fail;
+  }
+  if (!self->bullet) self->bullet = PyMem_Malloc(sizeof(wtimBulletApi));
+  if (!self->bullet_u) self->bullet_u = PyMem_Malloc(sizeof(int) * (size_t)self->nm);
+  if (!self->bullet_tau) self->bullet_tau = PyMem_Malloc(sizeof(double) * (size_t)self->nm);
+  if (!self->bullet || !self->bullet_u || !self->bullet_tau) {
+    PyErr_NoMemory();
+    goto fail;
+  }
+  for (i = 0; i < self->nm; i++) {
+    const long u = PyLong_AsLong(PySequence_Fast_GET_ITEM(uf, i));
+    if (PyErr_Occurred()) goto fail;
+    if (u < 6 || u > 4096) {
+      PyErr_Format(PyExc_ValueError, "bullet_attach: joint %d has u index %ld: a joint of a "
+                   "floating base needs one in [6, 4096]", i, u);
+      goto fail;
+    }
+    self->bullet_u[i] = (int)u;
+    if (u + 1 > nu) nu = (int)u + 1;
+  }
+  *self->bullet = api;
+  self->bullet_body = body;
+  self->bullet_wf = wf;
+  self->bullet_tm = tm;
+  self->bullet_nu = nu;
+  Py_INCREF(exec);
+  Py_XSETREF(self->bullet_exec, exec);
+  Py_DECREF(uf);
+  Py_RETURN_NONE;
+fail:
+  Py_XDECREF(uf);
   return NULL;
+}
+
+/* One bullet_run: rigid_step's other arguments, the steps' records and a callback's error. */
+typedef struct {
+  Coupler* self;
+  PyObject* dt_obj;                   /* bullet_run's dt, for deform()                       */
+  const double* cmdv;                 /* (nm,) the commands                                  */
+  int mode, belly;                    /* drive()'s mode, the belly on                        */
+  double dt;                          /* physics step [s]                                    */
+  double* qdj;                        /* (nm,) scratch: the driven joints' speeds [rad/s]    */
+  double* rec;                        /* (steps, 4): deform()'s volume [m^3], base position */
+  PyObject* error;                    /* the exception a callback raised, or NULL          */
+} BulletRunData;
+
+static PyObject* dtuple(const double* v, int n) {
+  PyObject* t = PyTuple_New(n);
+  int i;
+  if (!t) return NULL;
+  for (i = 0; i < n; i++) {
+    PyObject* x = PyFloat_FromDouble(v[i]);
+    if (!x) {
+      Py_DECREF(t);
+      return NULL;
+    }
+    PyTuple_SET_ITEM(t, i, x);
+  }
+  return t;
+}
+
+/* Move the pending exception into d (the first one kept), so that none is pending when the
+ * plugin returns into PyBullet. */
+static void bullet_keep_error(BulletRunData* d) {
+  PyObject *t, *v, *tb;
+  PyErr_Fetch(&t, &v, &tb);
+  if (d->error || !t) {
+    Py_XDECREF(t);
+    Py_XDECREF(v);
+    Py_XDECREF(tb);
+    return;
+  }
+  PyErr_NormalizeException(&t, &v, &tb);
+  if (tb && v) PyException_SetTraceback(v, tb);
+  Py_XDECREF(t);
+  Py_XDECREF(tb);
+  d->error = v;
+}
+
+/* rigid_step_core on Bullet's actual state: the doubles Python's loop reads from the same
+ * state (getBasePositionAndOrientation, getBaseVelocity, getJointStates), so the results are
+ * bit-identical. */
+static int bullet_step_cb(wtimBulletRun* run, const double* q, const double* qd, double F[3],
+                          double T[3], double* tau) {
+  BulletRunData* d = run->user;
+  Coupler* self = d->self;
+  int i;
+  for (i = 0; i < self->nm; i++) d->qdj[i] = qd[self->bullet_u[i]];
+  if (rigid_step_core(self, q, q + 3, qd, qd + 3, d->qdj, d->cmdv, d->mode, d->dt, d->belly, tau,
+                      F, T) < 0) {
+    bullet_keep_error(d);
+    return -1;
+  }
+  return 0;
+}
+
+static int bullet_after_cb(wtimBulletRun* run, int k, const double base_pos[3]) {
+  BulletRunData* d = run->user;
+  PyObject* r = coupler_deform(d->self, d->dt_obj);
+  double* rec = d->rec + 4 * k;
+  if (!r) {
+    bullet_keep_error(d);
+    return -1;
+  }
+  rec[0] = PyFloat_AsDouble(r);
+  Py_DECREF(r);
+  rec[1] = base_pos[0];
+  rec[2] = base_pos[1];
+  rec[3] = base_pos[2];
+  return 0;
+}
+
+PyDoc_STRVAR(bullet_run_doc,
+             "bullet_run(n, commands, mode, dt, belly) -> (deformed, positions, error)\n\n"
+             "n physics steps inside PyBullet (bullet_attach first), each as the Python loop\n"
+             "does it: the actual state, rigid_step(..., commands, mode, dt, belly), the base\n"
+             "wrench and joint torques applied, stepSimulation, deform(dt).  deformed: (k,)\n"
+             "deform()'s volumes [m^3]; positions: (k,) base positions before each step [m]\n"
+             "(world frame), for the k steps done; error: None, or the exception rigid_step or\n"
+             "deform raised at step k (SoilModelError or MotorModelError), not raised.\n"
+             "RuntimeError if PyBullet did not run the steps (plugin not loaded).");
+
+static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
+  wtimBulletRun run;
+  BulletRunData d;
+  PyObject *res, *dug = NULL, *pos = NULL, *out = NULL;
+  long n, ran;
+  int k;
+  if (nargs != 5) {
+    PyErr_SetString(PyExc_TypeError, "bullet_run(n, commands, mode, dt, belly)");
+    return NULL;
+  }
+  if (!self->bullet || !self->bullet_exec) {
+    PyErr_SetString(PyExc_ValueError, "bullet_run: call bullet_attach first");
+    return NULL;
+  }
+  n = PyLong_AsLong(args[0]);
+  if (n == -1 && PyErr_Occurred()) return NULL;
+  if (n < 0 || n > 1000000) {
+    PyErr_Format(PyExc_ValueError, "bullet_run: n = %ld steps must be in [0, 1e6]", n);
+    return NULL;
+  }
+  d.self = self;
+  d.dt_obj = args[3];
+  d.error = NULL;
+  if (!(d.cmdv = command_data(self, args[1]))) return NULL;
+  d.mode = (int)PyLong_AsLong(args[2]);
+  d.dt = PyFloat_AsDouble(args[3]);
+  if (PyErr_Occurred() || (d.belly = PyObject_IsTrue(args[4])) < 0) return NULL;
+  d.rec = PyMem_Malloc(sizeof(double) * (4 * (size_t)(n > 0 ? n : 1) + (size_t)self->nm));
+  if (!d.rec) return PyErr_NoMemory();
+  d.qdj = d.rec + 4 * (n > 0 ? n : 1);
+  memset(&run, 0, sizeof(run));
+  run.api = self->bullet;
+  run.user = &d;
+  run.body = self->bullet_body;
+  run.nq = 7;
+  run.nu = self->bullet_nu;
+  run.n_joints = self->nm;
+  run.u_index = self->bullet_u;
+  run.world_frame = self->bullet_wf;
+  run.torque_mode = self->bullet_tm;
+  run.steps = (int)n;
+  run.tau = self->bullet_tau;
+  run.step = bullet_step_cb;
+  run.after = bullet_after_cb;
+  run.done = -1;
+  wtim_bullet_arm(&run);
+  res = n > 0 ? PyObject_CallNoArgs(self->bullet_exec) : PyLong_FromLong(0);
+  wtim_bullet_arm(NULL);
+  if (n == 0) run.done = 0;
+  if (!res) goto fail;
+  ran = PyLong_AsLong(res);
+  Py_DECREF(res);
+  if (ran == -1 && PyErr_Occurred()) goto fail;
+  if (ran != run.done || run.done < 0 || run.failed == 2) {
+    PyErr_Format(PyExc_RuntimeError, "bullet_run: PyBullet ran %ld of %ld steps (plugin %s)",
+                 ran, n, run.failed == 2 ? "command failed" : "not loaded on this client?");
+    goto fail;
+  }
+  dug = PyTuple_New(run.done);
+  pos = PyTuple_New(run.done);
+  if (!dug || !pos) goto fail;
+  for (k = 0; k < run.done; k++) {
+    PyObject *v = PyFloat_FromDouble(d.rec[4 * k]), *p = dtuple(d.rec + 4 * k + 1, 3);
+    if (!v || !p) {
+      Py_XDECREF(v);
+      Py_XDECREF(p);
+      goto fail;
+    }
+    PyTuple_SET_ITEM(dug, k, v);
+    PyTuple_SET_ITEM(pos, k, p);
+  }
+  out = PyTuple_Pack(3, dug, pos, d.error ? d.error : Py_None);
+fail:
+  Py_XDECREF(dug);
+  Py_XDECREF(pos);
+  Py_XDECREF(d.error);
+  PyMem_Free(d.rec);
+  return out;
 }
 
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
@@ -2265,6 +2626,9 @@ static PyMethodDef coupler_methods[] = {
     {"rigid_step", (PyCFunction)(void (*)(void))coupler_rigid_step, METH_FASTCALL,
      rigid_step_doc},
     {"deform", (PyCFunction)coupler_deform, METH_O, deform_doc},
+    {"bullet_attach", (PyCFunction)coupler_bullet_attach, METH_VARARGS, bullet_attach_doc},
+    {"bullet_run", (PyCFunction)(void (*)(void))coupler_bullet_run, METH_FASTCALL,
+     bullet_run_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
     {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
     {"set_translation", (PyCFunction)coupler_set_translation, METH_O, set_translation_doc},
@@ -2354,6 +2718,10 @@ PyMODINIT_FUNC PyInit__wtim_sim(void) {
       "_wtim_sim.MotorModelError",
       "The motor model rejected a command or wheel speed (Coupler.rigid_step).",
       PyExc_ValueError, NULL);
+  if (PyModule_AddIntConstant(m, "BULLET_API_VERSION", WTIM_BULLET_API_VERSION) < 0) {
+    Py_DECREF(m);
+    return NULL;
+  }
   if (!SoilModelError || !MotorModelError ||
       PyModule_AddObjectRef(m, "SoilModelError", SoilModelError) < 0 ||
       PyModule_AddObjectRef(m, "MotorModelError", MotorModelError) < 0) {

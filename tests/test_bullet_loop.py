@@ -1,0 +1,140 @@
+"""The physics steps inside PyBullet (``Simulation(bullet_loop=...)``, ``_wtim_sim`` as a PyBullet
+plugin): the same motion to the bit as the Python loop, the same errors, and a clear refusal
+where it cannot run."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import wtim_gym  # noqa: F401  (registers the environments)
+from wtim_gym import _wtim_sim
+from wtim_gym.sim.simulation import Simulation, SimulationError
+
+HUSKY_ENVS = ["wtim_gym/SinkageEscape-v0", "wtim_gym/SlopeTraversal-v0",
+              "wtim_gym/TractionControl-v0"]
+
+
+def _episode(env_id: str, loop: str, monkeypatch: pytest.MonkeyPatch, steps: int = 40):
+    """obs, rewards, flags and every numeric info value of two short episodes."""
+    monkeypatch.setenv("WTIM_GYM_BULLET_LOOP", loop)
+    env = gym.make(env_id)
+    rng = np.random.default_rng(5)
+    out = []
+    try:
+        for seed in (3, 4):  # the second episode in the reused Bullet client
+            obs, info = env.reset(seed=seed)
+            assert env.unwrapped.sim.bullet_loop is (loop == "1")
+            out.append(obs.tobytes())
+            for _ in range(steps):
+                a = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+                obs, r, te, tr, info = env.step(a)
+                out += [obs.tobytes(), float(r), te, tr]
+                out += [(k, np.asarray(v, float).tobytes()) for k, v in sorted(info.items())
+                        if isinstance(v, int | float | np.ndarray | np.floating)]
+                if te or tr:
+                    break
+    finally:
+        env.close()
+    return out
+
+
+@pytest.mark.parametrize("env_id", HUSKY_ENVS)
+def test_episodes_are_bit_identical_inside_pybullet_and_in_python(env_id, monkeypatch):
+    """The plugin issues pybullet's commands in the same order with the same doubles: every
+    observation, reward and info value is the same to the bit (it fails if, e.g., the base's
+    force and torque go into one command, which pybullet 3.2.7 applies differently)."""
+    assert _episode(env_id, "1", monkeypatch) == _episode(env_id, "0", monkeypatch)
+
+
+def _state(sim: Simulation):
+    p, body = sim.p, sim.rover.body
+    return (p.getBasePositionAndOrientation(body, sim.cid), p.getBaseVelocity(body, sim.cid),
+            [j[:2] for j in p.getJointStates(body, sim._driven, sim.cid)])
+
+
+def test_simulation_steps_the_same_and_keeps_the_same_books():
+    """Two Husky simulations, one per loop, step by step through settling onto the soil and a
+    drive: the same Bullet state after every step, and the same time, path and dug volume."""
+    sims = [Simulation("husky", dt=0.005, bullet_loop=flag) for flag in (True, False)]
+    try:
+        assert [s.bullet_loop for s in sims] == [True, False]
+        for k in range(300):
+            if k == 100:
+                for s in sims:
+                    s.set_wheel_commands(np.array([6.0, 4.0, 6.0, 4.0]))
+            for s in sims:
+                s.step(1 if k < 150 else 3)
+            assert _state(sims[0]) == _state(sims[1]), k
+        a, b = sims
+        assert (a.time, a.dug_volume, a._last_base) == (b.time, b.dug_volume, b._last_base)
+        sa, sb = a.power.summary(), b.power.summary()
+        assert sa == sb
+        assert sa["distance"] > 0.1 and sa["propulsion_energy"] > 0.0  # it drove
+        assert a.dug_volume > 0.0 and a.terrain.deformation().max() > 0.0  # and made ruts
+    finally:
+        for s in sims:
+            s.close()
+
+
+def test_a_diverged_step_raises_the_same_error_after_the_same_steps():
+    """A command the motor model rejects (NaN, set past the checks) stops both loops at the
+    same step with the same SimulationError, and the steps before it are counted."""
+    errors, times = [], []
+    for flag in (True, False):
+        sim = Simulation("husky", dt=0.005, bullet_loop=flag)
+        try:
+            sim.step(3)
+            sim._cmd[2] = math.nan
+            with pytest.raises(SimulationError) as exc:
+                sim.step(5)
+            errors.append(str(exc.value))
+            times.append(sim.time)
+        finally:
+            sim.close()
+    assert errors[0] == errors[1] and "motor" in errors[0]
+    assert times[0] == times[1] == pytest.approx(3 * 0.005)  # the failing step is not counted
+
+
+def test_bullet_loop_refuses_what_it_cannot_run(monkeypatch):
+    """An articulated rover (MER) has no lumped step to run inside PyBullet: True is a clear
+    ValueError, None falls back to the Python loop; WTIM_GYM_BULLET_LOOP=0 turns it off."""
+    with pytest.raises(ValueError, match="bullet_loop=True is not possible here: only a rigid"):
+        Simulation("mer", dt=0.0025, bullet_loop=True)
+    sim = Simulation("mer", dt=0.0025)
+    try:
+        assert sim.bullet_loop is False
+    finally:
+        sim.close()
+    monkeypatch.setenv("WTIM_GYM_BULLET_LOOP", "0")
+    sim = Simulation("husky", dt=0.005)
+    try:
+        assert sim.bullet_loop is False
+    finally:
+        sim.close()
+
+
+def test_the_plugin_runs_nothing_unless_armed():
+    """pybullet.executePluginCommand on the loaded plugin without a Coupler's arming does
+    nothing and returns -1 (no pointer crosses Python); bullet_run without bullet_attach is a
+    ValueError."""
+    sim = Simulation("husky", dt=0.005)
+    try:
+        p = sim.p
+        plugin = p.loadPlugin(_wtim_sim.__file__, "_wtim_gym", physicsClientId=sim.cid)
+        before = _state(sim)
+        assert p.executePluginCommand(plugin, "", [1, 2, 3], [0.5],
+                                      physicsClientId=sim.cid) == -1
+        assert _state(sim) == before
+        assert _wtim_sim.BULLET_API_VERSION == p.getAPIVersion()
+    finally:
+        sim.close()
+    bare = Simulation("husky", dt=0.005, bullet_loop=False)
+    try:
+        with pytest.raises(ValueError, match="bullet_attach first"):
+            bare._coupler.bullet_run(1, bare._cmd, 0, 0.005, True)
+    finally:
+        bare.close()
