@@ -361,7 +361,8 @@ class RoverEnv(gym.Env):
         sim = self.sim
         pos = sim.snapshot().position
         goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
-        energy = sim.power.propulsion_energy()
+        energies = sim.power.propulsion_energies()
+        energy = energies[0]
         off = not sim.terrain.contains(pos[0], pos[1], OFF_TERRAIN_MARGIN)
         self._off_terrain = off
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
@@ -374,7 +375,7 @@ class RoverEnv(gym.Env):
         self._prev_action[...] = a
         reward = float(sum(terms.values()))
         obs = self._observation()
-        info = self._info(terms, bool(terminated))
+        info = self._info(terms, bool(terminated), energies)
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(terminated), False, info
@@ -457,14 +458,17 @@ class RoverEnv(gym.Env):
         common keys) in place."""
 
     # ------------------------------------------------------------------ info
-    def _info(self, terms: dict[str, float], terminated: bool) -> dict[str, Any]:
+    def _info(self, terms: dict[str, float], terminated: bool,
+              energies: tuple[float, float] | None = None) -> dict[str, Any]:
+        """``info`` of the present state; ``energies``: the power meter's
+        ``propulsion_energies()`` if the caller has them."""
         sim = self.sim
         snap = sim.snapshot()
         pm = sim.power
         pos = snap.position
         made_good = self._start_goal_dist - math.hypot(self.goal[0] - pos[0],
                                                        self.goal[1] - pos[1])
-        energy = pm.propulsion_energy()
+        energy, energy_regen = energies if energies is not None else pm.propulsion_energies()
         ms = snap.motor
         info: dict[str, Any] = {f"reward_{k}": float(v) for k, v in terms.items()}
         moved = made_good > 1e-6
@@ -472,7 +476,7 @@ class RoverEnv(gym.Env):
             "power": float(pm.power),
             "power_regen": float(pm.power_regen),
             "energy": energy,
-            "energy_regen": pm.propulsion_energy(True),
+            "energy_regen": energy_regen,
             "hotel_energy": pm.hotel_energy,
             "distance": pm.distance,
             "distance_made_good": made_good,

@@ -165,8 +165,9 @@ class SlopeTraversalEnv(RoverEnv):
         }
         return terms, self._success or failed
 
-    def _info(self, terms: dict[str, float], terminated: bool) -> dict[str, Any]:
-        info = super()._info(terms, terminated)
+    def _info(self, terms: dict[str, float], terminated: bool,
+              energies: tuple[float, float] | None = None) -> dict[str, Any]:
+        info = super()._info(terms, terminated, energies)
         info["slope"] = float(getattr(self, "slope", 0.0))
         info["failure"] = getattr(self, "failure", None)
         return info

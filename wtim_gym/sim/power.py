@@ -192,6 +192,16 @@ class PowerMeter:
             e += self.actuator_energy
         return e
 
+    def propulsion_energies(self) -> tuple[float, float]:
+        """``(propulsion_energy(), propulsion_energy(True))`` [J] from one sum of each array
+        (the same values: an environment step reads both)."""
+        drawn = float(self.motor_energy.sum())
+        e, e_regen = drawn, drawn + self.regen_efficiency * float(self.motor_energy_returned.sum())
+        if self.actuator_energy:
+            e += self.actuator_energy
+            e_regen += self.actuator_energy
+        return e, e_regen
+
     def total_energy(self, regen: bool = False) -> float:
         """Propulsion + hotel energy [J]."""
         return self.propulsion_energy(regen) + self.hotel_energy

@@ -1327,36 +1327,56 @@ static double soil_slope(Coupler* self, int wi, double dw) {
  *     m dvn = dt (Fn + Gn + Fn_v dvn),   Fn_v = dFn/dvn a secant over the explicit change,
  * from the planar state (r0 given) and one more evaluation; the correction Fn_v dvn along N is
  * added to C (bounded by the forces at hand, as the x2 step's). */
-static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
-                        const wtimResult* r0) {
+/* normal_step's numbers before its evaluation, changing nothing: the normal speed vn and force
+ * Fn, the other forces G, the speed change dvs it perturbs by, and the perturbed state. */
+typedef struct {
+  double vn, Fn, G, dvs;
+  wtimState st;
+} NormalSetup;
+
+static void normal_setup(const Coupler* self, int wi, double dt, NormalSetup* ns) {
   const double* T = self->tr + 4 * wi;
-  double* V = self->trn + 3 * wi;
+  const double* V = self->trn + 3 * wi;
   const double* N = self->nrm + 3 * wi;
   const double* vw = self->buf + 6 * self->n + 3 * wi;
   const double* f0 = self->buf + 12 * self->n + 3 * wi;
-  double* C = self->corr + 6 * wi;
   const double m = T[0];
   const double vn = vw[0] * N[0] + vw[1] * N[1] + vw[2] * N[2];
   const double Fn = f0[0] * N[0] + f0[1] * N[1] + f0[2] * N[2];
-  wtimState st = self->planar[wi];
-  wtimResult r1;
-  double G, dv0, dvs, a, dv, dF;
+  double G, dv0;
   G = V[2] != 0.0 ? m * (vn - V[0]) / dt - V[1] : -m * self->gravity * N[2];
   {
     const double gmax = m * self->gravity + fabs(Fn);
     if (!isfinite(G)) G = 0.0;
     if (fabs(G) > gmax) G = copysign(gmax, G);
   }
-  V[0] = vn;
-  V[1] = Fn;
-  V[2] = 1.0;
   dv0 = dt * (Fn + G) / m;
-  dvs = fabs(dv0) > 1e-5 ? dv0 : (dv0 < 0.0 ? -1e-5 : 1e-5);
-  st.v[2] += dvs;
-  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, o2, &st, &r1, NULL) !=
-      WTIM_OK)
-    return;
-  a = (r1.force[2] - r0->force[2]) / dvs;
+  ns->vn = vn;
+  ns->Fn = Fn;
+  ns->G = G;
+  ns->dvs = fabs(dv0) > 1e-5 ? dv0 : (dv0 < 0.0 ? -1e-5 : 1e-5);
+  ns->st = self->planar[wi];
+  ns->st.v[2] += ns->dvs;
+}
+
+/* normal_step's history update, done before its evaluation (it stays if that fails). */
+static void normal_history(Coupler* self, int wi, const NormalSetup* ns) {
+  double* V = self->trn + 3 * wi;
+  V[0] = ns->vn;
+  V[1] = ns->Fn;
+  V[2] = 1.0;
+}
+
+/* normal_step after its evaluation r1 (r0: the unperturbed one). */
+static void normal_finish(Coupler* self, int wi, double dt, const NormalSetup* ns,
+                          const wtimResult* r0, const wtimResult* r1) {
+  const double m = self->tr[4 * wi];
+  double* V = self->trn + 3 * wi;
+  const double* N = self->nrm + 3 * wi;
+  double* C = self->corr + 6 * wi;
+  const double Fn = ns->Fn, G = ns->G;
+  double a, dv, dF;
+  a = (r1->force[2] - r0->force[2]) / ns->dvs;
   if (!(a < 0.0) || !isfinite(a)) return; /* only a damper is made implicit */
   dv = dt * (Fn + G) / (m - dt * a);
   dF = a * dv;
@@ -1369,6 +1389,17 @@ static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
   C[1] += dF * N[1];
   C[2] += dF * N[2];
   V[1] = Fn + dF;
+}
+
+static void normal_step(Coupler* self, int wi, double dt, const wtimOptions* o2,
+                        const wtimResult* r0) {
+  NormalSetup ns;
+  wtimResult r1;
+  normal_setup(self, wi, dt, &ns);
+  normal_history(self, wi, &ns);
+  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, o2, &ns.st, &r1, NULL) != WTIM_OK)
+    return;
+  normal_finish(self, wi, dt, &ns, r0, &r1);
 }
 
 static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J, double tau_s,
@@ -1413,19 +1444,45 @@ static int coupled_step(Coupler* self, int wi, double tau_u, double D, double J,
   dvs = fabs(dv0) > 1e-4 ? dv0 : (dv0 < 0.0 ? -1e-4 : 1e-4);
   dws = fabs(dw0) > 1e-4 * (1.0 + fabs(st.w[1])) ? dw0
                                                    : (dw0 < 0.0 ? -1e-4 : 1e-4) * (1.0 + fabs(st.w[1]));
-  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r0, NULL) !=
-      WTIM_OK)
-    return 0;
-  normal_step(self, wi, dt, &o2, &r0);
-  st.v[0] = vx + dvs;
-  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r1, NULL) !=
-      WTIM_OK)
-    return 0;
-  st.v[0] = vx;
-  st.w[1] = self->planar[wi].w[1] + dws;
-  if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r2, NULL) !=
-      WTIM_OK)
-    return 0;
+  {
+    /* the four evaluations (unperturbed, normal, travel, spin) in one batch: the options, soil
+     * and wheel are checked once instead of four times; the results are those of one call
+     * each, and if any fails, the calls are made one by one as before (the same outcome) */
+    static const int same[4] = {0, 0, 0, 0};
+    NormalSetup ns;
+    wtimState sts[4];
+    wtimResult rs[4];
+    int bad = 0;
+    normal_setup(self, wi, dt, &ns);
+    sts[0] = st;
+    sts[1] = ns.st;
+    sts[2] = st;
+    sts[2].v[0] = vx + dvs;
+    sts[3] = st;
+    sts[3].w[1] = self->planar[wi].w[1] + dws;
+    if (wtim_forces_batch(4, wheel_soil(self, wi), same, self->wheels + wi, same, &o2, sts, rs,
+                          &bad, NULL) == WTIM_OK) {
+      r0 = rs[0];
+      normal_history(self, wi, &ns);
+      normal_finish(self, wi, dt, &ns, &rs[0], &rs[1]);
+      r1 = rs[2];
+      r2 = rs[3];
+    } else {
+      if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r0, NULL) !=
+          WTIM_OK)
+        return 0;
+      normal_step(self, wi, dt, &o2, &r0);
+      st.v[0] = vx + dvs;
+      if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r1, NULL) !=
+          WTIM_OK)
+        return 0;
+      st.v[0] = vx;
+      st.w[1] = self->planar[wi].w[1] + dws;
+      if (wtim_forces(wheel_soil(self, wi), self->wheels + wi, &o2, &st, &r2, NULL) !=
+          WTIM_OK)
+        return 0;
+    }
+  }
   a11 = (r1.force[0] - r0.force[0]) / dvs;
   b21 = (r1.torque[1] - r0.torque[1]) / dvs;
   a12 = (r2.force[0] - r0.force[0]) / dws;
