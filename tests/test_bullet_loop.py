@@ -135,6 +135,33 @@ def test_the_plugin_runs_nothing_unless_armed():
     bare = Simulation("husky", dt=0.005, bullet_loop=False)
     try:
         with pytest.raises(ValueError, match="bullet_attach first"):
-            bare._coupler.bullet_run(1, bare._cmd, 0, 0.005, True)
+            bare._coupler.bullet_run(1, bare._cmd, 0, 0.005, True,
+                                     (0.0, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0)))
     finally:
         bare.close()
+
+
+def _same_snapshot(a, b) -> bool:
+    return all(np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("loop", [True, False])
+def test_step_and_snapshot_is_the_snapshot_a_fresh_read_gives(loop):
+    """step_and_snapshot's snapshot (read inside PyBullet at the end of the run with the bullet
+    loop) holds the same values as snapshot()'s three Python reads after it, and a
+    cached_readout block given it serves it without reading."""
+    sim = Simulation("husky", dt=0.005, bullet_loop=loop)
+    try:
+        sim.step(100)
+        sim.set_wheel_commands(np.array([5.0, -2.0, 5.0, -2.0]))
+        for _ in range(5):
+            snap = sim.step_and_snapshot(10)
+            fresh = sim.snapshot()
+            assert fresh is not snap and _same_snapshot(snap, fresh)
+            with sim.cached_readout(snap):
+                assert sim.snapshot() is snap
+            with sim.cached_readout():
+                assert sim.snapshot() is not snap
+        assert abs(snap.angular_velocity[2]) > 1e-3  # it turns: the readout is not trivial
+    finally:
+        sim.close()

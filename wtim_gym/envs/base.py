@@ -343,18 +343,19 @@ class RoverEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not all(map(math.isfinite, a.tolist())):  # (scalar checks: numpy's per-call cost
-            raise ValueError(f"action must be finite, got {a.tolist()}")  # dominates here)
-        a = np.minimum(np.maximum(a, -1.0), 1.0)
+        vals = a.tolist()  # (scalar checks and clipping: numpy's per-call cost dominates here)
+        if not all(map(math.isfinite, vals)):
+            raise ValueError(f"action must be finite, got {vals}")
+        a = np.array([-1.0 if v < -1.0 else (1.0 if v > 1.0 else v) for v in vals])
         self._apply_action(a)
         sim = self.sim
-        diverged = False
+        diverged, snap = False, None
         try:
-            sim.step(self.frame_skip)
+            snap = sim.step_and_snapshot(self.frame_skip)
         except SimulationError:
             diverged = True
         self._steps += 1
-        with sim.cached_readout():
+        with sim.cached_readout(snap):
             return self._finish_step(a, diverged)
 
     def _finish_step(self, a: np.ndarray, diverged: bool):

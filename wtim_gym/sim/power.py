@@ -174,6 +174,34 @@ class PowerMeter:
         self.power_regen = pos + self.regen_efficiency * neg
         self._advance(dt, distance, dz)
 
+    def _add_floats(self, drawn: list[float], returned: list[float], dt: float,
+                    distance: float, dz: float, power: list[float],
+                    actuators: tuple[float, float] | None = None) -> None:
+        """:meth:`add_energy` for lists of floats of the right length (the simulation's own
+        readout: ``Simulation._sync_power``), with its checks and arithmetic, without its
+        conversions to and from arrays."""
+        _check_interval(dt, distance, dz)
+        a_energy, a_power = 0.0, 0.0
+        if actuators is not None:
+            a_energy, a_power = actuators
+            if not (a_energy >= 0.0 and a_power >= 0.0 and math.isfinite(a_energy + a_power)):
+                raise ValueError(f"actuators = {actuators!r} is invalid: must be (energy [J], "
+                                 "power [W]), both finite and >= 0")
+        if not (math.isfinite(math.fsum(drawn)) and math.isfinite(math.fsum(returned))):
+            raise ValueError("drawn and returned energies must be finite")
+        if min(drawn, default=0.0) < 0.0 or max(returned, default=0.0) > 0.0:
+            raise ValueError("drawn energy must be >= 0 and returned energy <= 0")
+        np.add(self.motor_energy, drawn, out=self.motor_energy)
+        np.add(self.motor_energy_returned, returned, out=self.motor_energy_returned)
+        pos = sum((v for v in power if v > 0.0), 0.0)
+        neg = sum((v for v in power if v < 0.0), 0.0)
+        if actuators is not None:
+            self.actuator_energy += a_energy
+            pos += a_power
+        self.power = pos
+        self.power_regen = pos + self.regen_efficiency * neg
+        self._advance(dt, distance, dz)
+
     def _advance(self, dt: float, distance: float, dz: float) -> None:
         self.hotel_energy += self.hotel_power * dt
         self.time += dt

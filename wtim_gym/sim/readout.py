@@ -121,13 +121,19 @@ def body_frame(m: tuple[float, ...], v: tuple[float, float, float]) -> tuple[flo
 
 
 def read_snapshot(p: Any, cid: int, body: int, driven: list[int], coupler: Any,
-                  n_wheels: int, slides: list[int] | None = None) -> Snapshot:
+                  n_wheels: int, slides: list[int] | None = None,
+                  state: tuple | None = None) -> Snapshot:
     """Read a :class:`Snapshot` of ``body`` in Bullet client ``cid`` (pybullet module ``p``),
     its driven joints ``driven``, its wheelbase slide joints ``slides`` (if any) and the
-    ``_wtim_sim.Coupler``'s last results."""
-    pos, orn = p.getBasePositionAndOrientation(body, cid)
-    lin, ang = p.getBaseVelocity(body, cid)
-    joints = p.getJointStates(body, driven, cid)
+    ``_wtim_sim.Coupler``'s last results. ``state``: the base's position, quaternion, linear and
+    angular velocity and the driven joints' speeds as Bullet holds them now, already read
+    (``Coupler.bullet_run``'s end state: the same doubles), instead of reading them."""
+    if state is None:
+        pos, orn = p.getBasePositionAndOrientation(body, cid)
+        lin, ang = p.getBaseVelocity(body, cid)
+        speeds = [s[1] for s in p.getJointStates(body, driven, cid)]
+    else:
+        pos, orn, lin, ang, speeds = state
     m = p.getMatrixFromQuaternion(orn)
     motor = np.empty((len(driven), len(MOTOR_FIELDS)))
     coupler.motor_state(motor)
@@ -136,5 +142,4 @@ def read_snapshot(p: Any, cid: int, body: int, driven: list[int], coupler: Any,
     slide = (np.array([s[0] for s in p.getJointStates(body, slides, cid)]) if slides
              else _NO_SLIDES)
     return Snapshot(pos, orn, m, p.getEulerFromQuaternion(orn), lin, ang, body_frame(m, lin),
-                    body_frame(m, ang), np.array([s[1] for s in joints]), motor, results,
-                    slide)
+                    body_frame(m, ang), np.array(speeds), motor, results, slide)

@@ -150,13 +150,15 @@ class _ReadoutBlock:
     """``Simulation.cached_readout()``'s context: the snapshot is shared inside (a class, not
     a generator context manager: that cost ~5 µs of an env step)."""
 
-    __slots__ = ("_sim",)
+    __slots__ = ("_sim", "_first")
 
     def __init__(self, sim: Simulation) -> None:
         self._sim = sim
+        self._first: Snapshot | None = None  # the block's snapshot if the caller has it
 
     def __enter__(self) -> None:
-        self._sim._memo_on, self._sim._snap = True, None
+        self._sim._memo_on, self._sim._snap = True, self._first
+        self._first = None
 
     def __exit__(self, *exc: object) -> None:
         self._sim._memo_on, self._sim._snap = False, None
@@ -291,6 +293,7 @@ class Simulation:
         self._snap: Snapshot | None = None
         self._readout_block = _ReadoutBlock(self)
         self._heightfield_dirty = False
+        self._end_state: tuple | None = None  # the state bullet_run's steps left (or None)
         self.time = 0.0
         self.dug_volume = 0.0
         #: mechanical work of the wheelbase slides' servos [J]: the positive part of force x
@@ -614,6 +617,22 @@ class Simulation:
                 self._physics_step()
         self._sync_power()
 
+    def step_and_snapshot(self, n: int = 1) -> Snapshot:
+        """:meth:`step` ``n``, then the :meth:`snapshot` of the state it left. With
+        :attr:`bullet_loop` the state is read inside PyBullet at the end of the same call (one
+        request instead of three Python reads; the same values); otherwise it is read as
+        :meth:`snapshot` reads it."""
+        self._end_state = None
+        self.step(n)
+        state, self._end_state = self._end_state, None
+        if state is None:
+            return self.snapshot()
+        snap = read_snapshot(self.p, self.cid, self.rover.body, self._driven, self._coupler,
+                             len(self._wheel_links), self._slides, state)
+        if self._memo_on:
+            self._snap = snap
+        return snap
+
     def reset_meters(self) -> None:
         """Restart the energy and odometry counters from the present state: the PowerMeter and
         :attr:`slide_work` are zeroed and the path length and climb are measured from the
@@ -658,8 +677,8 @@ class Simulation:
         self._synced_energy = (drawn_total, returned_total)
         z = self._last_base[2]
         slides = (self._slide_energy_due, self._slide_power) if self._slides else None
-        self.power.add_energy(drawn, returned, self._path_t, self._path, z - self._path_z0,
-                              power=ms[:, MOTOR_POWER].tolist(), actuators=slides)
+        self.power._add_floats(drawn, returned, self._path_t, self._path, z - self._path_z0,
+                               ms[:, MOTOR_POWER].tolist(), slides)
         self._slide_energy_due = 0.0
         self._path = 0.0
         self._path_t = 0.0
@@ -763,31 +782,23 @@ class Simulation:
 
     def _make_bullet_run(self) -> Callable[[int], None]:
         """``run(n)`` of :meth:`_make_lumped_run` with the n physics steps inside PyBullet
-        (``Coupler.bullet_run``): the same calls in C, and the same bookkeeping after them in
-        the same order."""
+        (``Coupler.bullet_run``): the same calls in C, and the same books (dug volume, path,
+        time) summed there in the same order; the state the steps left is kept for
+        :meth:`step_and_snapshot`."""
         bullet_run, cmd, mode, dt = self._coupler.bullet_run, self._cmd, self._mode, self.dt
-        hypot = math.hypot
 
         def run(n: int) -> None:
-            dug, path, path_t, t, last = (self.dug_volume, self._path, self._path_t, self.time,
-                                          self._last_base)
-            try:
-                deformed, positions, error = bullet_run(n, cmd, mode, dt, self.belly_enabled)
-                for d, base_pos in zip(deformed, positions, strict=True):
-                    dug += d
-                    path += hypot(base_pos[0] - last[0], base_pos[1] - last[1])
-                    path_t += dt
-                    last = base_pos
-                    t += dt
-                if isinstance(error, ValueError):
-                    raise _diverged(error) from None
-                if error is not None:
-                    raise error
-            finally:  # the steps done count, also when one failed
-                if t != self.time:
-                    self._heightfield_dirty = True
-                self.dug_volume, self._path, self._path_t, self.time, self._last_base = (
-                    dug, path, path_t, t, last)
+            t0 = self.time
+            books, self._end_state, error = bullet_run(
+                n, cmd, mode, dt, self.belly_enabled,
+                (self.dug_volume, self._path, self._path_t, self.time, self._last_base))
+            self.dug_volume, self._path, self._path_t, self.time, self._last_base = books
+            if self.time != t0:  # a step ran (stepped the ruts)
+                self._heightfield_dirty = True
+            if isinstance(error, ValueError):
+                raise _diverged(error) from None
+            if error is not None:
+                raise error
 
         return run
 
@@ -880,10 +891,13 @@ class Simulation:
                 self._snap = snap
         return snap
 
-    def cached_readout(self) -> _ReadoutBlock:
+    def cached_readout(self, snapshot: Snapshot | None = None) -> _ReadoutBlock:
         """A block (``with sim.cached_readout(): ...``) in which the readout methods share one
         :meth:`snapshot` (an environment step reads the pose several times). Nothing may change
-        the rover's state inside the block except :meth:`step` (which drops the snapshot)."""
+        the rover's state inside the block except :meth:`step` (which drops the snapshot).
+        ``snapshot``: the present state's, if the caller has it (:meth:`step_and_snapshot`'s):
+        the block serves it instead of reading."""
+        self._readout_block._first = snapshot
         return self._readout_block
 
     def base_position(self) -> tuple[float, float, float]:

@@ -130,5 +130,19 @@ WTIM_BULLET_EXPORT int executePluginCommand_wtim_gym(wtimPluginContext* context,
     }
     run->done = k + 1;
   }
+  run->have_end = 0;
+  if (run->end && run->done == run->steps && run->steps > 0) {
+    /* the state the steps left, as the readout would read it next */
+    const double *root, *q, *qd, *reaction;
+    int body = -1, nq = 0, nu = 0;
+    wtimB3Status st = api->submit(cli, api->request_state(cli, run->body));
+    if (st && api->get_state(st, &body, &nq, &nu, &root, &q, &qd, &reaction) &&
+        body == run->body && nq >= run->nq && nu >= run->nu) {
+      for (j = 0; j < 7; j++) run->end[j] = q[j];
+      for (j = 0; j < 6; j++) run->end[7 + j] = qd[j];
+      for (j = 0; j < run->n_joints; j++) run->end[13 + j] = qd[run->u_index[j]];
+      run->have_end = 1;
+    }
+  }
   return run->done;
 }

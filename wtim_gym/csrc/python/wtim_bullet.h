@@ -77,6 +77,12 @@ struct wtimBulletRun_ {
   wtimBulletAfterFn after;
   int done;                           /* out: steps completed (after() returned 0)          */
   int failed;                         /* out: 0; 1 a callback failed; 2 a Bullet command did */
+  double* end;                        /* out, or NULL: after all the steps, the state they
+                                         left: base position [m], quaternion (x, y, z, w),
+                                         linear [m/s] and angular velocity [rad/s] (world,
+                                         centre of mass), then the u_index joints' speeds
+                                         [rad/s]: 13 + n_joints doubles                  */
+  int have_end;                       /* out: end was filled                                 */
 };
 
 /* Arm `run` for the next executePluginCommand of this plugin on this thread (NULL disarms). */

@@ -104,6 +104,7 @@ typedef struct {
   int* bullet_u;                      /* (nm,) u (velocity) index of each driven joint     */
   double* bullet_tau;                 /* (nm,) scratch: joint torques [N m]                */
   PyObject* bullet_exec;              /* callable() -> int: executePluginCommand          */
+  PyObject* bullet_hypot;             /* math.hypot: the path length as Python sums it     */
 } Coupler;
 
 enum { MP_KT, MP_R, MP_N, MP_ETA, MP_VMAX, MP_IMAX, MP_VISC, MP_COUL, MP_OEPS, MP_KP, MP_KI,
@@ -161,6 +162,7 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->bullet_u);
   PyMem_Free(self->bullet_tau);
   Py_XDECREF(self->bullet_exec);
+  Py_XDECREF(self->bullet_hypot);
   Py_TYPE(self)->tp_free((PyObject*)self);
 }
 
@@ -2440,6 +2442,12 @@ static PyObject* coupler_bullet_attach(Coupler* self, PyObject* args) {
     self->bullet_u[i] = (int)u;
     if (u + 1 > nu) nu = (int)u + 1;
   }
+  if (!self->bullet_hypot) {
+    PyObject* math = PyImport_ImportModule("math");
+    self->bullet_hypot = math ? PyObject_GetAttrString(math, "hypot") : NULL;
+    Py_XDECREF(math);
+    if (!self->bullet_hypot) goto fail;
+  }
   *self->bullet = api;
   self->bullet_body = body;
   self->bullet_wf = wf;
@@ -2462,7 +2470,12 @@ typedef struct {
   int mode, belly;                    /* drive()'s mode, the belly on                        */
   double dt;                          /* physics step [s]                                    */
   double* qdj;                        /* (nm,) scratch: the driven joints' speeds [rad/s]    */
-  double* rec;                        /* (steps, 4): deform()'s volume [m^3], base position */
+  /* Simulation's books, summed as its Python loop sums them (the same order and operations) */
+  double dug;                         /* dug volume [m^3]: += deform(dt)                     */
+  double path;                        /* path length [m]: += math.hypot(dx, dy) of the base  */
+  double path_t, t;                   /* [s]: += dt                                          */
+  double last[3];                     /* base position before the last step done [m]         */
+  double* end;                        /* (13 + nm,) the state after the run (wtimBulletRun)  */
   PyObject* error;                    /* the exception a callback raised, or NULL          */
 } BulletRunData;
 
@@ -2516,43 +2529,63 @@ static int bullet_step_cb(wtimBulletRun* run, const double* q, const double* qd,
   return 0;
 }
 
+/* deform(dt), then the books of Simulation's loop: dug += the volume, path += math.hypot of the
+ * base's horizontal move (Python's own function: its rounding), path_t += dt, t += dt. */
 static int bullet_after_cb(wtimBulletRun* run, int k, const double base_pos[3]) {
   BulletRunData* d = run->user;
-  PyObject* r = coupler_deform(d->self, d->dt_obj);
-  double* rec = d->rec + 4 * k;
-  if (!r) {
-    bullet_keep_error(d);
-    return -1;
-  }
-  rec[0] = PyFloat_AsDouble(r);
+  PyObject *r = coupler_deform(d->self, d->dt_obj), *h, *xy[2];
+  double vol, dl;
+  (void)k;
+  if (!r) goto fail;
+  vol = PyFloat_AsDouble(r);
   Py_DECREF(r);
-  rec[1] = base_pos[0];
-  rec[2] = base_pos[1];
-  rec[3] = base_pos[2];
+  xy[0] = PyFloat_FromDouble(base_pos[0] - d->last[0]);
+  xy[1] = PyFloat_FromDouble(base_pos[1] - d->last[1]);
+  h = xy[0] && xy[1] ? PyObject_Vectorcall(d->self->bullet_hypot, xy, 2, NULL) : NULL;
+  Py_XDECREF(xy[0]);
+  Py_XDECREF(xy[1]);
+  if (!h) goto fail;
+  dl = PyFloat_AsDouble(h);
+  Py_DECREF(h);
+  if (dl == -1.0 && PyErr_Occurred()) goto fail;
+  d->dug += vol;
+  d->path += dl;
+  d->path_t += d->dt;
+  d->last[0] = base_pos[0];
+  d->last[1] = base_pos[1];
+  d->last[2] = base_pos[2];
+  d->t += d->dt;
   return 0;
+fail:
+  bullet_keep_error(d);
+  return -1;
 }
 
 PyDoc_STRVAR(bullet_run_doc,
-             "bullet_run(n, commands, mode, dt, belly) -> (deformed, positions, error)\n\n"
-             "n physics steps inside PyBullet (bullet_attach first), each as the Python loop\n"
-             "does it: the actual state, rigid_step(..., commands, mode, dt, belly), the base\n"
-             "wrench and joint torques applied, stepSimulation, deform(dt).  deformed: (k,)\n"
-             "deform()'s volumes [m^3]; positions: (k,) base positions before each step [m]\n"
-             "(world frame), for the k steps done; error: None, or the exception rigid_step or\n"
-             "deform raised at step k (SoilModelError or MotorModelError), not raised.\n"
-             "RuntimeError if PyBullet did not run the steps (plugin not loaded).");
+             "bullet_run(n, commands, mode, dt, belly, books) -> (books, state, error)\n\n"
+             "n physics steps inside PyBullet (bullet_attach first), each as Simulation's\n"
+             "Python loop does it: the actual state, rigid_step(..., commands, mode, dt, belly),\n"
+             "the base wrench and joint torques applied, stepSimulation, deform(dt), and its\n"
+             "books: books = (dug [m^3], path [m], path_t [s], t [s], last base position (3,)\n"
+             "[m]) summed on from the given values in the loop's order (the same floats).\n"
+             "state: None, or after all n steps the state they left: (base position, base\n"
+             "quaternion, linear velocity, angular velocity, driven joints' speeds), tuples of\n"
+             "the doubles getBasePositionAndOrientation, getBaseVelocity and getJointStates\n"
+             "would return.  error: None, or the exception raised at the step that failed\n"
+             "(SoilModelError, MotorModelError; RuntimeError if a Bullet command failed), not\n"
+             "raised: the books count the steps before it.  RuntimeError if PyBullet did not run\n"
+             "the plugin (not loaded on this client).");
 
 static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssize_t nargs) {
   wtimBulletRun run;
   BulletRunData d;
-  PyObject *res, *dug = NULL, *pos = NULL, *out = NULL;
+  PyObject *res, *books = NULL, *state = NULL, *out = NULL, *lastt, *bf;
   long n, ran;
-  int k;
-  if (nargs != 5) {
-    PyErr_SetString(PyExc_TypeError, "bullet_run(n, commands, mode, dt, belly)");
+  if (nargs != 6) {
+    PyErr_SetString(PyExc_TypeError, "bullet_run(n, commands, mode, dt, belly, books)");
     return NULL;
   }
-  if (!self->bullet || !self->bullet_exec) {
+  if (!self->bullet || !self->bullet_exec || !self->bullet_hypot) {
     PyErr_SetString(PyExc_ValueError, "bullet_run: call bullet_attach first");
     return NULL;
   }
@@ -2562,16 +2595,35 @@ static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssi
     PyErr_Format(PyExc_ValueError, "bullet_run: n = %ld steps must be in [0, 1e6]", n);
     return NULL;
   }
+  memset(&d, 0, sizeof(d));
   d.self = self;
   d.dt_obj = args[3];
-  d.error = NULL;
   if (!(d.cmdv = command_data(self, args[1]))) return NULL;
   d.mode = (int)PyLong_AsLong(args[2]);
   d.dt = PyFloat_AsDouble(args[3]);
   if (PyErr_Occurred() || (d.belly = PyObject_IsTrue(args[4])) < 0) return NULL;
-  d.rec = PyMem_Malloc(sizeof(double) * (4 * (size_t)(n > 0 ? n : 1) + (size_t)self->nm));
-  if (!d.rec) return PyErr_NoMemory();
-  d.qdj = d.rec + 4 * (n > 0 ? n : 1);
+  bf = PySequence_Fast(args[5], "books must be a sequence");
+  if (!bf) return NULL;
+  if (PySequence_Fast_GET_SIZE(bf) != 5) {
+    Py_DECREF(bf);
+    PyErr_SetString(PyExc_ValueError, "books must be (dug, path, path_t, t, last)");
+    return NULL;
+  }
+  d.dug = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(bf, 0));
+  d.path = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(bf, 1));
+  d.path_t = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(bf, 2));
+  d.t = PyFloat_AsDouble(PySequence_Fast_GET_ITEM(bf, 3));
+  lastt = PySequence_Fast_GET_ITEM(bf, 4);
+  if (PyErr_Occurred() || read_vec(lastt, d.last, 3) < 0) {
+    Py_DECREF(bf);
+    return NULL;
+  }
+  d.qdj = PyMem_Malloc(sizeof(double) * (13 + 2 * (size_t)self->nm));
+  if (!d.qdj) {
+    Py_DECREF(bf);
+    return PyErr_NoMemory();
+  }
+  d.end = d.qdj + self->nm;
   memset(&run, 0, sizeof(run));
   run.api = self->bullet;
   run.user = &d;
@@ -2586,6 +2638,7 @@ static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssi
   run.tau = self->bullet_tau;
   run.step = bullet_step_cb;
   run.after = bullet_after_cb;
+  run.end = d.end;
   run.done = -1;
   wtim_bullet_arm(&run);
   res = n > 0 ? PyObject_CallNoArgs(self->bullet_exec) : PyLong_FromLong(0);
@@ -2595,30 +2648,40 @@ static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssi
   ran = PyLong_AsLong(res);
   Py_DECREF(res);
   if (ran == -1 && PyErr_Occurred()) goto fail;
-  if (ran != run.done || run.done < 0 || run.failed == 2) {
-    PyErr_Format(PyExc_RuntimeError, "bullet_run: PyBullet ran %ld of %ld steps (plugin %s)",
-                 ran, n, run.failed == 2 ? "command failed" : "not loaded on this client?");
+  if (ran != run.done || run.done < 0) {
+    PyErr_Format(PyExc_RuntimeError, "bullet_run: PyBullet ran %ld of %ld steps (is the plugin "
+                 "loaded on this client?)", ran, n);
     goto fail;
   }
-  dug = PyTuple_New(run.done);
-  pos = PyTuple_New(run.done);
-  if (!dug || !pos) goto fail;
-  for (k = 0; k < run.done; k++) {
-    PyObject *v = PyFloat_FromDouble(d.rec[4 * k]), *p = dtuple(d.rec + 4 * k + 1, 3);
-    if (!v || !p) {
-      Py_XDECREF(v);
-      Py_XDECREF(p);
-      goto fail;
-    }
-    PyTuple_SET_ITEM(dug, k, v);
-    PyTuple_SET_ITEM(pos, k, p);
+  if (run.failed == 2 && !d.error)
+    d.error = PyObject_CallFunction(PyExc_RuntimeError, "s",
+                                    "bullet_run: a Bullet command failed (the body is gone?)");
+  {
+    /* the last position: the given tuple itself if no step ran (as Python's loop keeps it) */
+    PyObject* last = run.done > 0 ? dtuple(d.last, 3) : (Py_INCREF(lastt), lastt);
+    books = last ? Py_BuildValue("(ddddN)", d.dug, d.path, d.path_t, d.t, last) : NULL;
   }
-  out = PyTuple_Pack(3, dug, pos, d.error ? d.error : Py_None);
+  if (!books) goto fail;
+  if (run.have_end) {
+    PyObject *sp = dtuple(d.end + 13, self->nm), *po = dtuple(d.end, 3),
+             *qu = dtuple(d.end + 3, 4), *li = dtuple(d.end + 7, 3), *an = dtuple(d.end + 10, 3);
+    state = sp && po && qu && li && an ? PyTuple_Pack(5, po, qu, li, an, sp) : NULL;
+    Py_XDECREF(sp);
+    Py_XDECREF(po);
+    Py_XDECREF(qu);
+    Py_XDECREF(li);
+    Py_XDECREF(an);
+    if (!state) goto fail;
+  } else {
+    state = Py_NewRef(Py_None);
+  }
+  out = PyTuple_Pack(3, books, state, d.error ? d.error : Py_None);
 fail:
-  Py_XDECREF(dug);
-  Py_XDECREF(pos);
+  Py_DECREF(bf);
+  Py_XDECREF(books);
+  Py_XDECREF(state);
   Py_XDECREF(d.error);
-  PyMem_Free(d.rec);
+  PyMem_Free(d.qdj);
   return out;
 }
 
