@@ -54,10 +54,7 @@ from wtim_gym.sim.bullet_client import connect, disconnect
 from wtim_gym.sim.motor import MotorBank
 from wtim_gym.sim.power import PowerMeter
 from wtim_gym.sim.readout import (
-    MOTOR_ENERGY_DRAWN,
-    MOTOR_ENERGY_RETURNED,
     MOTOR_FIELDS,
-    MOTOR_POWER,
     Snapshot,
     WheelReadout,
     motor_readout,
@@ -513,8 +510,6 @@ class Simulation:
             self.wheel_axle_inertia, self._driven_pos])
         self._coupler.set_motors(np.ascontiguousarray(params, dtype=np.float64))
         self._motor_state = np.zeros((m.n, len(MOTOR_FIELDS)))
-        # the C energy counters (drawn, returned) at the last _sync_power [J]
-        self._synced_energy = ([0.0] * m.n, [0.0] * m.n)
         self._path = 0.0
         self._path_t = 0.0
         self._path_z0 = None
@@ -666,19 +661,13 @@ class Simulation:
         """Move the motor energies integrated in C (every physics step) into the PowerMeter."""
         if self._path_t <= 0.0:
             return
-        ms = self._motor_state
-        self._coupler.motor_state(ms)
-        # in scalars over the few motors (numpy's per-call cost dominated an env step)
-        drawn_total = ms[:, MOTOR_ENERGY_DRAWN].tolist()
-        returned_total = ms[:, MOTOR_ENERGY_RETURNED].tolist()
-        drawn0, returned0 = self._synced_energy
-        drawn = [max(e - e0, 0.0) for e, e0 in zip(drawn_total, drawn0, strict=True)]
-        returned = [min(e - e0, 0.0) for e, e0 in zip(returned_total, returned0, strict=True)]
-        self._synced_energy = (drawn_total, returned_total)
+        # the energies since the last sync and the last power, as lists (Coupler.motor_sync:
+        # the scalar arithmetic this did in Python, without its per-call costs)
+        drawn, returned, power = self._coupler.motor_sync()
         z = self._last_base[2]
         slides = (self._slide_energy_due, self._slide_power) if self._slides else None
         self.power._add_floats(drawn, returned, self._path_t, self._path, z - self._path_z0,
-                               ms[:, MOTOR_POWER].tolist(), slides)
+                               power, slides)
         self._slide_energy_due = 0.0
         self._path = 0.0
         self._path_t = 0.0

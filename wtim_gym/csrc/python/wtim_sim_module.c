@@ -96,6 +96,8 @@ typedef struct {
   int nm;
   double* mp;                         /* (nm, MP_N) parameters, see MP_* */
   double* ms;                         /* (nm, MS_N) state and outputs, see MS_* */
+  double* ms_synced;                  /* (nm, 2) energy drawn, returned at the last
+                                         motor_sync [J]                                      */
   /* physics steps inside PyBullet (bullet_attach, bullet_run; wtim_bullet.h) */
   wtimBulletApi* bullet;              /* Bullet's C API, NULL until bullet_attach          */
   int bullet_body;                    /* the rover's Bullet body id                        */
@@ -158,6 +160,7 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->belly_shear);
   PyMem_Free(self->mp);
   PyMem_Free(self->ms);
+  PyMem_Free(self->ms_synced);
   PyMem_Free(self->bullet);
   PyMem_Free(self->bullet_u);
   PyMem_Free(self->bullet_tau);
@@ -1239,10 +1242,12 @@ static PyObject* coupler_set_motors(Coupler* self, PyObject* arg) {
     }
   PyMem_Free(self->mp);
   PyMem_Free(self->ms);
+  PyMem_Free(self->ms_synced);
   self->nm = (int)PyArray_DIM(a, 0);
   self->mp = PyMem_Malloc(sizeof(double) * MP_COUNT * self->nm);
   self->ms = PyMem_Calloc((size_t)MS_COUNT * self->nm, sizeof(double));
-  if (!self->mp || !self->ms) {
+  self->ms_synced = PyMem_Calloc(2 * (size_t)self->nm, sizeof(double));
+  if (!self->mp || !self->ms || !self->ms_synced) {
     Py_DECREF(a);
     return PyErr_NoMemory();
   }
@@ -2207,7 +2212,55 @@ static PyObject* coupler_motor_state(Coupler* self, PyObject* arg) {
 
 static PyObject* coupler_reset_motors(Coupler* self, PyObject* unused) {
   if (self->ms) memset(self->ms, 0, sizeof(double) * MS_COUNT * self->nm);
+  if (self->ms_synced) memset(self->ms_synced, 0, sizeof(double) * 2 * self->nm);
   Py_RETURN_NONE;
+}
+
+PyDoc_STRVAR(motor_sync_doc,
+             "motor_sync() -> (drawn, returned, power)\n\n"
+             "Per motor, as lists: the energy drawn [J] (>= 0) and returned [J] (<= 0) since the\n"
+             "last motor_sync (or set_motors / reset_motors), each max(e - e0, 0.0) and\n"
+             "min(e - e0, 0.0) of the counters as Python computes them, and the last step's\n"
+             "power V I [W]; the counters' present values become the next call's e0.");
+
+static PyObject* coupler_motor_sync(Coupler* self, PyObject* unused) {
+  PyObject *d, *r, *p;
+  int k;
+  if (!self->ms || !self->ms_synced) {
+    PyErr_SetString(PyExc_ValueError, "motor_sync: call set_motors first");
+    return NULL;
+  }
+  d = PyList_New(self->nm);
+  r = PyList_New(self->nm);
+  p = PyList_New(self->nm);
+  if (!d || !r || !p) goto fail;
+  for (k = 0; k < self->nm; k++) {
+    const double* S = self->ms + MS_COUNT * k;
+    double* E0 = self->ms_synced + 2 * k;
+    const double x = S[MS_EPOS] - E0[0], y = S[MS_ENEG] - E0[1];
+    /* Python's max(x, 0.0) and min(y, 0.0): the first argument unless the second is beyond */
+    PyObject *a = PyFloat_FromDouble(0.0 > x ? 0.0 : x), *b = PyFloat_FromDouble(0.0 < y ? 0.0 : y),
+             *c = PyFloat_FromDouble(S[MS_POWER]);
+    if (!a || !b || !c) {
+      Py_XDECREF(a);
+      Py_XDECREF(b);
+      Py_XDECREF(c);
+      goto fail;
+    }
+    PyList_SET_ITEM(d, k, a);
+    PyList_SET_ITEM(r, k, b);
+    PyList_SET_ITEM(p, k, c);
+  }
+  for (k = 0; k < self->nm; k++) {
+    self->ms_synced[2 * k] = self->ms[MS_COUNT * k + MS_EPOS];
+    self->ms_synced[2 * k + 1] = self->ms[MS_COUNT * k + MS_ENEG];
+  }
+  return Py_BuildValue("(NNN)", d, r, p);
+fail:
+  Py_XDECREF(d);
+  Py_XDECREF(r);
+  Py_XDECREF(p);
+  return NULL;
 }
 
 PyDoc_STRVAR(belly_near_doc,
@@ -2757,6 +2810,7 @@ static PyMethodDef coupler_methods[] = {
     {"motor_state", (PyCFunction)coupler_motor_state, METH_O, motor_state_doc},
     {"reset_motors", (PyCFunction)coupler_reset_motors, METH_NOARGS,
      "reset_motors(): zero the integrators and energy counters"},
+    {"motor_sync", (PyCFunction)coupler_motor_sync, METH_NOARGS, motor_sync_doc},
     {"results", (PyCFunction)coupler_results, METH_O, results_doc},
     {"set_belly", (PyCFunction)coupler_set_belly, METH_VARARGS, set_belly_doc},
     {"belly", (PyCFunction)(void (*)(void))coupler_belly, METH_FASTCALL, belly_doc},
