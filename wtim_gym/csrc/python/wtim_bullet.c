@@ -17,7 +17,13 @@ typedef struct {
   void* user_pointer;
 } wtimPluginContext;
 
-static _Thread_local wtimBulletRun* armed_run;
+#if defined(_MSC_VER)
+#define WTIM_THREAD_LOCAL __declspec(thread)
+#else
+#define WTIM_THREAD_LOCAL _Thread_local
+#endif
+
+static WTIM_THREAD_LOCAL wtimBulletRun* armed_run;
 
 void wtim_bullet_arm(wtimBulletRun* run) { armed_run = run; }
 
