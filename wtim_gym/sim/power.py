@@ -29,6 +29,7 @@ Definitions (all SI; P_i = V_i I_i is the electrical power of motor i from
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -152,34 +153,15 @@ class PowerMeter:
         e_neg = np.asarray(returned, dtype=np.float64)
         if e_pos.shape != (self.n,) or e_neg.shape != (self.n,):
             raise ValueError(f"drawn and returned must have shape ({self.n},)")
-        # scalar checks on the few motors: numpy's per-call overhead dominated an env step
-        lo_pos, hi_neg = min(e_pos.tolist(), default=0.0), max(e_neg.tolist(), default=0.0)
-        sum_pos, sum_neg = math.fsum(e_pos.tolist()), math.fsum(e_neg.tolist())
-        if not (math.isfinite(sum_pos) and math.isfinite(sum_neg)):
-            raise ValueError("drawn and returned energies must be finite")
-        if lo_pos < 0.0 or hi_neg > 0.0:
-            raise ValueError("drawn energy must be >= 0 and returned energy <= 0")
-        self.motor_energy += e_pos
-        self.motor_energy_returned += e_neg
-        if power is None:
-            pos, neg = sum_pos / dt, sum_neg / dt
-        else:
-            pw = np.asarray(power, dtype=np.float64).tolist()
-            pos = sum((v for v in pw if v > 0.0), 0.0)  # a float also when none is
-            neg = sum((v for v in pw if v < 0.0), 0.0)
-        if actuators is not None:
-            self.actuator_energy += a_energy
-            pos += a_power
-        self.power = pos
-        self.power_regen = pos + self.regen_efficiency * neg
-        self._advance(dt, distance, dz)
+        pw = None if power is None else np.asarray(power, dtype=np.float64).tolist()
+        self._add_floats(e_pos.tolist(), e_neg.tolist(), dt, distance, dz, pw,
+                         None if actuators is None else (a_energy, a_power))
 
-    def _add_floats(self, drawn: list[float], returned: list[float], dt: float,
-                    distance: float, dz: float, power: list[float],
+    def _add_floats(self, drawn: Sequence[float], returned: Sequence[float], dt: float,
+                    distance: float, dz: float, power: Sequence[float] | None,
                     actuators: tuple[float, float] | None = None) -> None:
-        """:meth:`add_energy` for lists of floats of the right length (the simulation's own
-        readout: ``Simulation._sync_power``), with its checks and arithmetic, without its
-        conversions to and from arrays."""
+        """:meth:`add_energy` on sequences of floats of the right length (its conversions
+        done, or the simulation's own readout: ``Simulation._sync_power``)."""
         _check_interval(dt, distance, dz)
         a_energy, a_power = 0.0, 0.0
         if actuators is not None:
@@ -187,14 +169,19 @@ class PowerMeter:
             if not (a_energy >= 0.0 and a_power >= 0.0 and math.isfinite(a_energy + a_power)):
                 raise ValueError(f"actuators = {actuators!r} is invalid: must be (energy [J], "
                                  "power [W]), both finite and >= 0")
-        if not (math.isfinite(math.fsum(drawn)) and math.isfinite(math.fsum(returned))):
+        # scalar checks on the few motors: numpy's per-call overhead dominated an env step
+        sum_pos, sum_neg = math.fsum(drawn), math.fsum(returned)
+        if not (math.isfinite(sum_pos) and math.isfinite(sum_neg)):
             raise ValueError("drawn and returned energies must be finite")
         if min(drawn, default=0.0) < 0.0 or max(returned, default=0.0) > 0.0:
             raise ValueError("drawn energy must be >= 0 and returned energy <= 0")
         np.add(self.motor_energy, drawn, out=self.motor_energy)
         np.add(self.motor_energy_returned, returned, out=self.motor_energy_returned)
-        pos = sum((v for v in power if v > 0.0), 0.0)
-        neg = sum((v for v in power if v < 0.0), 0.0)
+        if power is None:
+            pos, neg = sum_pos / dt, sum_neg / dt
+        else:
+            pos = sum((v for v in power if v > 0.0), 0.0)  # a float also when none is
+            neg = sum((v for v in power if v < 0.0), 0.0)
         if actuators is not None:
             self.actuator_energy += a_energy
             pos += a_power

@@ -429,6 +429,22 @@ static PyObject* tuple3(const double* v) {
   return Py_BuildValue("(ddd)", v[0], v[1], v[2]);
 }
 
+/* Item i of three tuples, stealing a, b and c; -1 (none stored, all three released) if any is
+ * NULL (a failed allocation). */
+static int put3(PyObject* A, PyObject* B, PyObject* C, Py_ssize_t i, PyObject* a, PyObject* b,
+                PyObject* c) {
+  if (!a || !b || !c) {
+    Py_XDECREF(a);
+    Py_XDECREF(b);
+    Py_XDECREF(c);
+    return -1;
+  }
+  PyTuple_SET_ITEM(A, i, a);
+  PyTuple_SET_ITEM(B, i, b);
+  PyTuple_SET_ITEM(C, i, c);
+  return 0;
+}
+
 PyDoc_STRVAR(compute_doc,
              "compute(link_states) -> (positions, forces, torques)\n\n"
              "link_states: the list from pybullet getLinkStates(body, wheel_links,\n"
@@ -493,18 +509,9 @@ static PyObject* coupler_compute(Coupler* self, PyObject* const* args, Py_ssize_
   F = PyTuple_New(n);
   T = PyTuple_New(n);
   if (!P || !F || !T) goto fail;
-  for (i = 0; i < n; i++) {
-    PyObject *a = tuple3(pos + 3 * i), *b = tuple3(force + 3 * i), *c = tuple3(torque + 3 * i);
-    if (!a || !b || !c) {
-      Py_XDECREF(a);
-      Py_XDECREF(b);
-      Py_XDECREF(c);
+  for (i = 0; i < n; i++)
+    if (put3(P, F, T, i, tuple3(pos + 3 * i), tuple3(force + 3 * i), tuple3(torque + 3 * i)) < 0)
       goto fail;
-    }
-    PyTuple_SET_ITEM(P, i, a);
-    PyTuple_SET_ITEM(F, i, b);
-    PyTuple_SET_ITEM(T, i, c);
-  }
   return Py_BuildValue("(NNN)", P, F, T);
 fail:
   Py_XDECREF(P);
@@ -2218,7 +2225,7 @@ static PyObject* coupler_reset_motors(Coupler* self, PyObject* unused) {
 
 PyDoc_STRVAR(motor_sync_doc,
              "motor_sync() -> (drawn, returned, power)\n\n"
-             "Per motor, as lists: the energy drawn [J] (>= 0) and returned [J] (<= 0) since the\n"
+             "Per motor, as tuples: the energy drawn [J] (>= 0) and returned [J] (<= 0) since the\n"
              "last motor_sync (or set_motors / reset_motors), each max(e - e0, 0.0) and\n"
              "min(e - e0, 0.0) of the counters as Python computes them, and the last step's\n"
              "power V I [W]; the counters' present values become the next call's e0.");
@@ -2230,26 +2237,18 @@ static PyObject* coupler_motor_sync(Coupler* self, PyObject* unused) {
     PyErr_SetString(PyExc_ValueError, "motor_sync: call set_motors first");
     return NULL;
   }
-  d = PyList_New(self->nm);
-  r = PyList_New(self->nm);
-  p = PyList_New(self->nm);
+  d = PyTuple_New(self->nm);
+  r = PyTuple_New(self->nm);
+  p = PyTuple_New(self->nm);
   if (!d || !r || !p) goto fail;
   for (k = 0; k < self->nm; k++) {
     const double* S = self->ms + MS_COUNT * k;
-    double* E0 = self->ms_synced + 2 * k;
+    const double* E0 = self->ms_synced + 2 * k;
     const double x = S[MS_EPOS] - E0[0], y = S[MS_ENEG] - E0[1];
     /* Python's max(x, 0.0) and min(y, 0.0): the first argument unless the second is beyond */
-    PyObject *a = PyFloat_FromDouble(0.0 > x ? 0.0 : x), *b = PyFloat_FromDouble(0.0 < y ? 0.0 : y),
-             *c = PyFloat_FromDouble(S[MS_POWER]);
-    if (!a || !b || !c) {
-      Py_XDECREF(a);
-      Py_XDECREF(b);
-      Py_XDECREF(c);
+    if (put3(d, r, p, k, PyFloat_FromDouble(0.0 > x ? 0.0 : x),
+             PyFloat_FromDouble(0.0 < y ? 0.0 : y), PyFloat_FromDouble(S[MS_POWER])) < 0)
       goto fail;
-    }
-    PyList_SET_ITEM(d, k, a);
-    PyList_SET_ITEM(r, k, b);
-    PyList_SET_ITEM(p, k, c);
   }
   for (k = 0; k < self->nm; k++) {
     self->ms_synced[2 * k] = self->ms[MS_COUNT * k + MS_EPOS];
