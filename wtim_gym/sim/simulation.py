@@ -726,6 +726,8 @@ class Simulation:
         the base's pose and velocity and the joint speeds (``Coupler.compute_rigid``), not
         from ``getLinkStates``' forward kinematics: 4 Bullet reads instead of 4 + n link
         states, the same states to round-off."""
+        if self.bullet_loop:
+            return self._make_bullet_run()
         p, cid, body, coupler = self.p, self.cid, self.rover.body, self._coupler
         get_base, get_vel, get_joints = (p.getBasePositionAndOrientation, p.getBaseVelocity,
                                          p.getJointStates)
@@ -734,8 +736,6 @@ class Simulation:
         soil_and_motors, deform = coupler.rigid_step, coupler.deform
         driven, cmd, mode, dt = self._driven, self._cmd, self._mode, self.dt
         wf, torque_control, hypot = p.WORLD_FRAME, p.TORQUE_CONTROL, math.hypot
-        if self.bullet_loop:
-            return self._make_bullet_run()
 
         def run(n: int) -> None:
             # _after_step's sums, in the same order, in locals

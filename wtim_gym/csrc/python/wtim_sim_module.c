@@ -425,9 +425,23 @@ static int soil_at(const Coupler* self, double x, double y) {
   return ((const int*)PyArray_DATA(self->soil_map))[iy * self->grid.nx + ix];
 }
 
-static PyObject* tuple3(const double* v) {
-  return Py_BuildValue("(ddd)", v[0], v[1], v[2]);
+/* A tuple of the n floats v, or NULL with an exception set. */
+static PyObject* dtuple(const double* v, int n) {
+  PyObject* t = PyTuple_New(n);
+  int i;
+  if (!t) return NULL;
+  for (i = 0; i < n; i++) {
+    PyObject* x = PyFloat_FromDouble(v[i]);
+    if (!x) {
+      Py_DECREF(t);
+      return NULL;
+    }
+    PyTuple_SET_ITEM(t, i, x);
+  }
+  return t;
 }
+
+static PyObject* tuple3(const double* v) { return dtuple(v, 3); }
 
 /* Item i of three tuples, stealing a, b and c; -1 (none stored, all three released) if any is
  * NULL (a failed allocation). */
@@ -715,15 +729,19 @@ PyDoc_STRVAR(compute_rigid_doc,
  * angular velocity [m/s, rad/s] (world frame, centre of mass) and qdj, the speeds [rad/s] of
  * the joint states compute_rigid's list holds (rigid_joint indexes it).  0, or -1 with an
  * exception set. */
+/* 0 if set_rigid was called, or -1 with a ValueError saying so. */
+static int rigid_ready(const Coupler* self) {
+  if (self->rigid) return 0;
+  PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
+  return -1;
+}
+
 static int compute_rigid_core(Coupler* self, const double bp[3], const double bq[4],
                               const double bl[3], const double ba[3], const double* qdj) {
   const int n = self->n;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n;
   int i;
-  if (!self->rigid) {
-    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
-    return -1;
-  }
+  if (rigid_ready(self) < 0) return -1;
   for (i = 0; i < n; i++) {
     double r[3];
     const double qd = qdj[self->rigid_joint[i]];
@@ -756,10 +774,7 @@ static PyObject* coupler_compute_rigid(Coupler* self, PyObject* const* args, Py_
                     "compute_rigid(base_pos, base_quat, base_lin, base_ang, joint_states)");
     return NULL;
   }
-  if (!self->rigid) {
-    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
-    return NULL;
-  }
+  if (rigid_ready(self) < 0) return NULL;
   if (read_base(args, bp, bq, bl, ba) < 0) return NULL;
   qdj = PyMem_Malloc(sizeof(double) * (size_t)self->n);
   if (!qdj) return PyErr_NoMemory();
@@ -2029,10 +2044,9 @@ PyDoc_STRVAR(drive_doc,
  * centre of mass [m], world frame), which adds each wheel's soil torque about its axle to its
  * joint torque and sums the wheels' (and the belly's) corrected soil wrench about com into
  * Fb [N], Tb [N m].  0, or -1 with a ValueError set. */
-static int drive_core(Coupler* self, const double* wj, const double* cmdv, int mode, double dt,
-                      const double* com, double* tau_out, double Fb[3], double Tb[3]) {
-  const int lumped = com != NULL;
-  int k;
+/* 0 if drive() can run (lumped: one motor per wheel; set_motors called), or -1 with a
+ * ValueError saying which is missing. */
+static int drive_ready(const Coupler* self, int lumped) {
   if (lumped && self->nm != self->n) {
     PyErr_Format(PyExc_ValueError, "drive: lumped mode needs one motor per wheel (%d motors, "
                  "%d wheels)", self->nm, self->n);
@@ -2042,6 +2056,14 @@ static int drive_core(Coupler* self, const double* wj, const double* cmdv, int m
     PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
     return -1;
   }
+  return 0;
+}
+
+static int drive_core(Coupler* self, const double* wj, const double* cmdv, int mode, double dt,
+                      const double* com, double* tau_out, double Fb[3], double Tb[3]) {
+  const int lumped = com != NULL;
+  int k;
+  if (drive_ready(self, lumped) < 0) return -1;
   if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
   if (mode < 0 || mode > 2 || !(dt > 0.0)) {
     format_error(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
@@ -2131,25 +2153,15 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
   PyObject* out;
   const double* cmdv;
   double com[3], Fb[3], Tb[3], *w, *tau;
-  int mode, k;
+  int mode;
   double dt;
   const int lumped = nargs == 5;
   if (nargs != 4 && nargs != 5) {
     PyErr_SetString(PyExc_TypeError, "drive(joint_states, commands, mode, dt[, com])");
     return NULL;
   }
-  if (lumped) {
-    if (read_vec(args[4], com, 3) < 0) return NULL;
-    if (self->nm != self->n) {
-      PyErr_Format(PyExc_ValueError, "drive: lumped mode needs one motor per wheel (%d motors, "
-                   "%d wheels)", self->nm, self->n);
-      return NULL;
-    }
-  }
-  if (!self->mp) {
-    PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
-    return NULL;
-  }
+  if (lumped && read_vec(args[4], com, 3) < 0) return NULL;
+  if (drive_ready(self, lumped) < 0) return NULL;
   if (!(cmdv = command_data(self, args[1]))) return NULL;
   mode = (int)PyLong_AsLong(args[2]);
   dt = PyFloat_AsDouble(args[3]);
@@ -2162,12 +2174,7 @@ static PyObject* coupler_drive(Coupler* self, PyObject* const* args, Py_ssize_t 
     PyMem_Free(w);
     return NULL;
   }
-  out = PyTuple_New(self->nm);
-  for (k = 0; out && k < self->nm; k++) {
-    PyObject* x = PyFloat_FromDouble(tau[k]);
-    if (!x) Py_CLEAR(out);
-    else PyTuple_SET_ITEM(out, k, x);
-  }
+  out = dtuple(tau, self->nm);
   PyMem_Free(w);
   if (!out) return NULL;
   if (lumped) return Py_BuildValue("(NNN)", out, tuple3(Fb), tuple3(Tb));
@@ -2388,7 +2395,7 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
   double bp[3], bq[4], bl[3], ba[3], F[3], T[3], *qdj, *tau;
   const double* cmdv;
   PyObject* out;
-  int belly, mode, k, st;
+  int belly, mode, st;
   double dt;
   if (nargs != 9) {
     PyErr_SetString(PyExc_TypeError,
@@ -2396,8 +2403,7 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
                     "mode, dt, belly)");
     return NULL;
   }
-  if (!self->rigid) {
-    PyErr_SetString(PyExc_ValueError, "compute_rigid: call set_rigid first");
+  if (rigid_ready(self) < 0) {
     reraise_as(SoilModelError, "soil: ");
     return NULL;
   }
@@ -2424,12 +2430,7 @@ static PyObject* coupler_rigid_step(Coupler* self, PyObject* const* args, Py_ssi
   }
   out = NULL;
   if (st == 0) {
-    PyObject* t = PyTuple_New(self->nm);
-    for (k = 0; t && k < self->nm; k++) {
-      PyObject* x = PyFloat_FromDouble(tau[k]);
-      if (!x) Py_CLEAR(t);
-      else PyTuple_SET_ITEM(t, k, x);
-    }
+    PyObject* t = dtuple(tau, self->nm);
     if (t) out = Py_BuildValue("(NNN)", t, tuple3(F), tuple3(T));
   }
   PyMem_Free(qdj);
@@ -2530,21 +2531,6 @@ typedef struct {
   double* end;                        /* (13 + nm,) the state after the run (wtimBulletRun)  */
   PyObject* error;                    /* the exception a callback raised, or NULL          */
 } BulletRunData;
-
-static PyObject* dtuple(const double* v, int n) {
-  PyObject* t = PyTuple_New(n);
-  int i;
-  if (!t) return NULL;
-  for (i = 0; i < n; i++) {
-    PyObject* x = PyFloat_FromDouble(v[i]);
-    if (!x) {
-      Py_DECREF(t);
-      return NULL;
-    }
-    PyTuple_SET_ITEM(t, i, x);
-  }
-  return t;
-}
 
 /* Move the pending exception into d (the first one kept), so that none is pending when the
  * plugin returns into PyBullet. */
