@@ -863,23 +863,24 @@ PyDoc_STRVAR(deform_doc,
              "ruts behind each wheel and digging under slipping wheels (wtim_grid_deform).\n"
              "Returns the soil volume excavated [m^3].");
 
-static PyObject* coupler_deform(Coupler* self, PyObject* arg) {
+/* deform() on a C double: the dug volume [m^3] into *dug_out; 0, or -1 with a ValueError set. */
+static int deform_core(Coupler* self, double dt, double* dug_out) {
   const int n = self->n;
-  double dt = PyFloat_AsDouble(arg), dug = 0.0, dug2 = 0.0;
+  double dug = 0.0, dug2 = 0.0;
   double *pos = self->buf, *axle = pos + 3 * n, *v = axle + 3 * n, *w = v + 3 * n;
   double *sp = self->scratch, *sa = sp + 3 * n, *sv = sa + 3 * n, *sw = sv + 3 * n;
   const double cell = self->grid.dx > self->grid.dy ? self->grid.dx : self->grid.dy;
   wtimError err;
   int i, m = 0;
-  if (dt == -1.0 && PyErr_Occurred()) return NULL;
-  if (!self->have_state) return PyFloat_FromDouble(0.0);
+  *dug_out = 0.0;
+  if (!self->have_state) return 0;
   /* digging with the true velocities */
   if (wtim_grid_deform_parts(&self->grid, (double*)PyArray_DATA(self->heights),
                              preload_data(self), (const double*)PyArray_DATA(self->heights0), n,
                              self->wheels, NULL, pos, axle, v, w, self->res, dt, &self->mem,
                              WTIM_DEFORM_DIG, &dug, &err) != WTIM_OK) {
     PyErr_SetString(PyExc_ValueError, err.msg);
-    return NULL;
+    return -1;
   }
   /* ruts from each wheel's net travel along its heading since it last stamped: a wheel that
    * jitters at rest (a few cm/s either way) must not stamp a hole under itself */
@@ -919,8 +920,17 @@ static PyObject* coupler_deform(Coupler* self, PyObject* arg) {
                              self->wheels, self->idx_sub, sp, sa, sv, sw, self->res_sub, dt,
                              &self->mem, WTIM_DEFORM_RUTS, &dug2, &err) != WTIM_OK) {
     PyErr_SetString(PyExc_ValueError, err.msg);
-    return NULL;
+    return -1;
   }
+  *dug_out = dug;
+  return 0;
+}
+
+static PyObject* coupler_deform(Coupler* self, PyObject* arg) {
+  const double dt = PyFloat_AsDouble(arg);
+  double dug;
+  if (dt == -1.0 && PyErr_Occurred()) return NULL;
+  if (deform_core(self, dt, &dug) < 0) return NULL;
   return PyFloat_FromDouble(dug);
 }
 
@@ -2518,7 +2528,6 @@ fail:
 /* One bullet_run: rigid_step's other arguments, the steps' records and a callback's error. */
 typedef struct {
   Coupler* self;
-  PyObject* dt_obj;                   /* bullet_run's dt, for deform()                       */
   const double* cmdv;                 /* (nm,) the commands                                  */
   int mode, belly;                    /* drive()'s mode, the belly on                        */
   double dt;                          /* physics step [s]                                    */
@@ -2571,12 +2580,10 @@ static int bullet_step_cb(wtimBulletRun* run, const double* q, const double* qd,
  * base's horizontal move (Python's own function: its rounding), path_t += dt, t += dt. */
 static int bullet_after_cb(wtimBulletRun* run, int k, const double base_pos[3]) {
   BulletRunData* d = run->user;
-  PyObject *r = coupler_deform(d->self, d->dt_obj), *h, *xy[2];
+  PyObject *h, *xy[2];
   double vol, dl;
   (void)k;
-  if (!r) goto fail;
-  vol = PyFloat_AsDouble(r);
-  Py_DECREF(r);
+  if (deform_core(d->self, d->dt, &vol) < 0) goto fail;
   xy[0] = PyFloat_FromDouble(base_pos[0] - d->last[0]);
   xy[1] = PyFloat_FromDouble(base_pos[1] - d->last[1]);
   h = xy[0] && xy[1] ? PyObject_Vectorcall(d->self->bullet_hypot, xy, 2, NULL) : NULL;
@@ -2635,7 +2642,6 @@ static PyObject* coupler_bullet_run(Coupler* self, PyObject* const* args, Py_ssi
   }
   memset(&d, 0, sizeof(d));
   d.self = self;
-  d.dt_obj = args[3];
   if (!(d.cmdv = command_data(self, args[1]))) return NULL;
   d.mode = (int)PyLong_AsLong(args[2]);
   d.dt = PyFloat_AsDouble(args[3]);
