@@ -85,3 +85,16 @@ def test_bench_memory_runs(capsys):
     out = capsys.readouterr().out
     assert "TractionControl-v0: RSS [MB] every 2 resets:" in out and "kB per reset" in out
     assert mod.rss_mb() > 10.0  # this process: Python, numpy, pybullet
+
+
+def test_bench_bullet_loop_runs_both_loops_on_the_same_motion(monkeypatch, capsys):
+    """Both loops, interleaved (2 rounds of 3 steps): the two copies' observations match to the
+    bit (the bench counts the steps where they differ), and the variable is left unset."""
+    monkeypatch.delenv("WTIM_GYM_BULLET_LOOP", raising=False)
+    mod = _load("bench_bullet_loop")
+    assert mod.main(["--env", "Traction", "--rounds", "2", "--block", "3"]) == 0
+    out = capsys.readouterr().out
+    row = [ln for ln in out.splitlines() if ln.startswith("TractionControl-v0")]
+    assert len(row) == 1 and row[0].split()[-1] == "0", out  # no step's obs differ
+    import os
+    assert "WTIM_GYM_BULLET_LOOP" not in os.environ
