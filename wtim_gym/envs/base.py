@@ -330,7 +330,7 @@ class RoverEnv(gym.Env):
         self._steps = 0
         pos = np.asarray(self.sim.base_position())
         self._start_xy = pos[:2].copy()
-        self._start_goal_dist = float(np.linalg.norm(self.goal - pos[:2]))
+        self._start_goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
         self._last_goal_dist = self._start_goal_dist
         self._energy_prev = 0.0
         self._off_terrain = False

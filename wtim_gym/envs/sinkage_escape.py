@@ -10,6 +10,7 @@ import numpy as np
 
 from wtim_gym.envs.base import OFF_TERRAIN_MARGIN, RoverEnv, _soil
 from wtim_gym.envs.config_checks import check_real, check_terrain_size
+from wtim_gym.sim import portable
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
 
@@ -238,7 +239,7 @@ class SinkageEscapeEnv(RoverEnv):
             if d > 0:
                 ell = math.pi * d / (2.0 * math.tan(math.radians(c["start_wall_deg"])))
                 ahead = band & (X > cx) & (X < cx + ell)
-                wall = -0.5 * d * (1.0 + np.cos(math.pi * (X[ahead] - cx) / ell))
+                wall = -0.5 * d * (1.0 + portable.cos(math.pi * (X[ahead] - cx) / ell))
                 t.heights[ahead] = np.minimum(t.heights[ahead], wall)
         # the dug state is the new reference of the episode's soil memory floor
         t.heights0[...] = np.minimum(t.heights0, t.heights + 0.0)

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from wtim_gym.assets import rover_urdf
+from wtim_gym.sim.portable import matmul, solve
 from wtim_gym.sim.rover_config import RoverConfig, load_rover_config
 
 __all__ = [
@@ -129,9 +130,10 @@ def composite_inertia(p, body: int, physics_client_id: int | None = None) -> np.
     for link, (pos, R) in zip([-1, *links], frames, strict=True):
         info = p.getDynamicsInfo(body, link, **kw)
         m = float(info[0])
-        r = Rb.T @ (pos - frames[0][0])          # the link's COM from the base's, base frame
-        Rl = Rb.T @ R                            # its inertial frame in the base frame
-        rot += Rl @ np.diag(info[2]) @ Rl.T + m * (r @ r * np.eye(3) - np.outer(r, r))
+        r = matmul(Rb.T, pos - frames[0][0])     # the link's COM from the base's, base frame
+        Rl = matmul(Rb.T, R)                     # its inertial frame in the base frame
+        rot += (matmul(matmul(Rl, np.diag(info[2])), Rl.T)
+                + m * (float(matmul(r, r)) * np.eye(3) - np.outer(r, r)))
         m_tot += m
         first += m * r
     c = first / m_tot
@@ -426,10 +428,10 @@ def wheel_mobility(p, rover: LoadedRover, basis: tuple[np.ndarray, list[int]],
     for i, link in enumerate(rover.wheel_joints.tolist()):
         lin, ang = p.calculateJacobian(rover.body, int(link), [0.0, 0.0, 0.0], q, zero, zero,
                                        **kw)
-        lin_t = np.asarray(lin) @ T
-        rows.extend([d[i, 0] @ lin_t, d[i, 1] @ lin_t, a[i] @ (np.asarray(ang) @ T),
+        lin_t, ang_t = matmul(lin, T), matmul(ang, T)
+        rows.extend([matmul(d[i, 0], lin_t), matmul(d[i, 1], lin_t), matmul(a[i], ang_t),
                      T[col[int(link)]],
-                     d[i, 2] @ lin_t + radii[i] * (d[i, 0] @ (np.asarray(ang) @ T))])
+                     matmul(d[i, 2], lin_t) + radii[i] * matmul(d[i, 0], ang_t)])
     G = np.vstack(rows)
-    Mr = T.T @ M @ T
-    return G @ np.linalg.solve(Mr, G.T)
+    Mr = matmul(matmul(T.T, M), T)
+    return matmul(G, solve(Mr, G.T))

@@ -52,6 +52,7 @@ import numpy as np
 from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, disconnect
 from wtim_gym.sim.motor import MotorBank
+from wtim_gym.sim.portable import lstsq, matmul, norm
 from wtim_gym.sim.power import PowerMeter
 from wtim_gym.sim.readout import (
     MOTOR_FIELDS,
@@ -373,7 +374,7 @@ class Simulation:
             # ground under its footprint (the smallest tilt of the yawed pose); level on a 12 deg
             # slope, MER's front wheels began 12 cm deep and the kick tipped it over at Mars g
             axis = np.cross([0.0, 0.0, 1.0], n)
-            tilt = self.p.getQuaternionFromAxisAngle(axis / np.linalg.norm(axis),
+            tilt = self.p.getQuaternionFromAxisAngle(axis / norm(axis),
                                                      math.acos(float(np.clip(n[2], -1.0, 1.0))))
             quat = self.p.multiplyTransforms([0, 0, 0], tilt, [0, 0, 0], quat)[1]
         rover = load_rover(self.p, self.cfg, None, quat, physics_client_id=self.cid,
@@ -407,9 +408,9 @@ class Simulation:
         if np.all(np.abs(z - on_plane) <= 1e-9):
             return float(h0[0]), nc
         A = np.column_stack([np.ones(5), px - x, py - y])
-        (a, bx, by), *_ = np.linalg.lstsq(A, z, rcond=None)
+        a, bx, by = lstsq(A, z)
         n = np.array([-bx, -by, 1.0])
-        return max(float(a), float(h0[0])), n / np.linalg.norm(n)
+        return max(float(a), float(h0[0])), n / norm(n)
 
     def _start_lift(self, rover: LoadedRover, normal: np.ndarray, height: float) -> float:
         """How far [m] to raise a tilted rover (centred at the origin) so that its wheels stand
@@ -457,8 +458,8 @@ class Simulation:
         for s in p.getLinkStates(body, self._wheel_links, computeForwardKinematics=1,
                                  physicsClientId=cid):
             Rl = np.array(p.getMatrixFromQuaternion(s[1])).reshape(3, 3)
-            offsets.append(Rb.T @ (np.asarray(s[0]) - np.asarray(bpos)))
-            axles.append(Rb.T @ Rl[:, 1])  # the joint axis is the link's y (_can_lump)
+            offsets.append(matmul(Rb.T, np.asarray(s[0]) - np.asarray(bpos)))
+            axles.append(matmul(Rb.T, Rl[:, 1]))  # the joint axis is the link's y (_can_lump)
         self._coupler.set_rigid(np.array(offsets), np.array(axles),
                                 np.array([self._driven.index(j) for j in self._wheel_links]))
 
@@ -651,8 +652,8 @@ class Simulation:
         if abs(pos[2] - z0) > 0.5:
             return f"base height moved by {pos[2] - z0:+.2f} m"
         nominal = self.cfg.nominal_speed
-        if np.linalg.norm(lin) > 3.0 * max(nominal, 0.1):
-            return f"speed {np.linalg.norm(lin):.2f} m/s >> nominal {nominal} m/s"
+        if norm(lin) > 3.0 * max(nominal, 0.1):
+            return f"speed {norm(lin):.2f} m/s >> nominal {nominal} m/s"
         if edge_margin is not None and self.off_terrain(edge_margin):
             return "drove off the terrain"
         return None
@@ -806,7 +807,7 @@ class Simulation:
         _, normal = self.terrain.height(pos[:, 0], pos[:, 1])
         normal = np.asarray(normal, dtype=float).reshape(-1, 3)
         x2 = np.cross(axle, normal)
-        x2 /= np.maximum(np.linalg.norm(x2, axis=1, keepdims=True), 1e-12)
+        x2 /= np.maximum(norm(x2, axis=1, keepdims=True), 1e-12)
         y2 = np.cross(normal, x2)
         return wheel_mobility(self.p, self.rover, basis, np.stack([x2, normal, y2], axis=1),
                               axle, np.array([w.radius for w in self.wheels]))

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from wtim_gym import _wtim_sim
+from wtim_gym.sim import portable
 from wtim_gym.terramechanics import Soil
 
 __all__ = ["SoilMemory", "Terrain"]
@@ -241,7 +242,7 @@ class Terrain:
         X, Y = cls._grid(size, spacing)
         r = np.hypot(X - center[0], Y - center[1])
         smap = (r <= radius).astype(np.int32)
-        h = -depth * 0.5 * (1 + np.cos(np.pi * np.clip(r / radius, 0, 1)))
+        h = -depth * 0.5 * (1 + portable.cos(np.pi * np.clip(r / radius, 0, 1)))
         return cls(h, spacing, [firm, soft], smap, memory=memory)
 
     @classmethod
@@ -262,9 +263,9 @@ class Terrain:
         kx = 2 * np.pi * np.fft.rfftfreq(nx, spacing)
         ky = 2 * np.pi * np.fft.fftfreq(ny, spacing)
         K = np.hypot(*np.meshgrid(kx, ky))
-        amp = (1.0 + (K * correlation) ** 2) ** (-(hurst + 1.0) / 2.0)
+        amp = portable.power(1.0 + (K * correlation) ** 2, -(hurst + 1.0) / 2.0)
         phase = rng.uniform(0, 2 * np.pi, K.shape)
-        spec = amp * (rng.standard_normal(K.shape) * np.exp(1j * phase))
+        spec = amp * (rng.standard_normal(K.shape) * portable.cis(phase))
         spec[0, 0] = 0.0
         h = np.fft.irfft2(spec, s=(ny, nx))
         sd = h.std()
