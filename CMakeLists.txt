@@ -22,7 +22,9 @@ target_link_libraries(_wtim PRIVATE wtim Python::NumPy)
 target_include_directories(_wtim PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/wtim_gym/csrc/include)
 set_target_properties(_wtim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(_wtim PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+  # -ffp-contract=off as in the core: no fused multiply-adds, whatever the target's default
+  target_compile_options(_wtim PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers
+                                       -ffp-contract=off)
 endif()
 
 # wtim_gym._wtim_sim: the simulation's per-physics-step hot path (Coupler), on the same core.
@@ -32,7 +34,8 @@ Python_add_library(_wtim_sim MODULE WITH_SOABI wtim_gym/csrc/python/wtim_sim_mod
 target_link_libraries(_wtim_sim PRIVATE wtim Python::NumPy ${CMAKE_DL_LIBS})
 set_target_properties(_wtim_sim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  target_compile_options(_wtim_sim PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
+  target_compile_options(_wtim_sim PRIVATE -Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers
+                                           -ffp-contract=off)
 endif()
 
 install(TARGETS _wtim _wtim_sim LIBRARY DESTINATION wtim_gym)

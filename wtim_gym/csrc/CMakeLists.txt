@@ -97,6 +97,20 @@ if(WTIM_BUILD_TESTS)
     endif()
     add_test(NAME ${name} COMMAND ${name})
   endforeach()
+  # the integration loops' CPU-dispatched clones (WTIM__HOT) against a baseline-only build of the
+  # same sources: bit-identical outputs on this machine's path (tests/dispatch_check.c)
+  add_library(wtim_baseline STATIC ${WTIM_SOURCES})
+  wtim_configure(wtim_baseline)
+  target_compile_definitions(wtim_baseline PRIVATE WTIM__HOT=)
+  foreach(lib wtim wtim_baseline)
+    add_executable(dispatch_check_${lib} tests/dispatch_check.c)
+    set_target_properties(dispatch_check_${lib} PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+    target_link_libraries(dispatch_check_${lib} PRIVATE ${lib})
+  endforeach()
+  add_test(NAME dispatch_paths_agree
+           COMMAND ${CMAKE_COMMAND} -DCLONES=$<TARGET_FILE:dispatch_check_wtim>
+                   -DPLAIN=$<TARGET_FILE:dispatch_check_wtim_baseline>
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/dispatch_compare.cmake)
   if(WTIM_BUILD_EXAMPLES)
     # the example's slip-0.3 row: sinkage 25.46 mm, drawbar pull 14.87 N, torque 3.093 N m (the
     # same as `wtim-gym testbed demo`); a bad load is refused with a message naming it
