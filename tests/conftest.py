@@ -1,8 +1,12 @@
-"""Shared fixtures: the benchmark soil/wheel of issue 2 and reference model options."""
+"""Shared fixtures: the benchmark soil/wheel of issue 2, reference model options, and the
+perturbation pass's start-pose jitter (``WTIM_TEST_JITTER``)."""
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import os
 
 import numpy as np
 import pytest
@@ -39,3 +43,55 @@ def bench_options() -> ModelOptions:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20240607)
+
+
+# ----------------------------------------------------------------------------- perturbations
+class StartJitter:
+    """Moves the start pose of every Simulation made in a test by ``offset`` (x, y [m], yaw
+    [rad]); set ``offset`` between episodes to perturb each one differently."""
+
+    def __init__(self, monkeypatch: pytest.MonkeyPatch) -> None:
+        from wtim_gym.sim.simulation import Simulation
+
+        self.offset = np.zeros(3)
+        init = Simulation.__init__
+        signature = inspect.signature(init)
+        jitter = self
+
+        def jittered(sim: Simulation, *args: object, **kwargs: object) -> None:
+            bound = signature.bind(sim, *args, **kwargs)
+            bound.apply_defaults()
+            x, y, yaw = (float(v) for v in bound.arguments["start"])  # type: ignore[union-attr]
+            dx, dy, dyaw = (float(v) for v in jitter.offset)
+            bound.arguments["start"] = (x + dx, y + dy, yaw + dyaw)
+            init(*bound.args, **bound.kwargs)
+
+        monkeypatch.setattr(Simulation, "__init__", jittered)
+
+
+@pytest.fixture
+def start_jitter(monkeypatch: pytest.MonkeyPatch) -> StartJitter:
+    """A :class:`StartJitter` for this test (with the perturbation pass's offset, if any)."""
+    jitter = StartJitter(monkeypatch)
+    jitter.offset[:] = _pass_offset
+    return jitter
+
+
+#: ``WTIM_TEST_JITTER=<amplitude>`` (e.g. ``1e-12``) moves every Simulation's start pose (x, y
+#: [m] and yaw [rad]) by up to that amount, drawn per test from ``WTIM_TEST_JITTER_SEED`` (default
+#: 0) and the test's id: the same offset for every Simulation within one test, so that tests of
+#: determinism still compare like with like. A physics test whose assertion flips under such a
+#: last-bit perturbation asserts a knife-edge outcome, not a property; ``.ci/run``'s perturbation
+#: pass runs the suite this way (docs/reproducibility.md).
+JITTER = float(os.environ.get("WTIM_TEST_JITTER", "0") or 0.0)
+JITTER_SEED = int(os.environ.get("WTIM_TEST_JITTER_SEED", "0") or 0)
+_pass_offset = np.zeros(3)
+
+
+@pytest.fixture(autouse=JITTER > 0.0)
+def _jitter_start_pose(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    digest = hashlib.sha256(f"{JITTER_SEED}:{request.node.nodeid}".encode()).digest()
+    rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
+    _pass_offset[:] = rng.uniform(-1.0, 1.0, 3) * JITTER
+    if "start_jitter" not in request.fixturenames:
+        StartJitter(monkeypatch).offset[:] = _pass_offset

@@ -124,7 +124,15 @@ def test_the_mobility_holds_the_slides_as_bullet_does():
 def test_a_braked_group_anchors_a_stroke_of_the_slides():
     """On flat LETE sand at Mars gravity: the slides extend 0.1 m at their 5 cm/s limit while
     the bogie wheels are braked and the front wheels roll at the slides' speed. The anchors
-    hold (creep of millimetres), the front wheels advance by the stroke."""
+    hold (creep of millimetres), the front wheels advance by the stroke.
+
+    The anchors' creep is sensitive to the last bits of the state (a stick-slip of the braked
+    wheels): over 20 runs with a 1e-12 jitter of the start pose it was 1.34-2.39 mm, with
+    glibc's non-FMA libm 1.50 mm, and before the mobility solve left OpenBLAS (whose kernels
+    depend on the CPU) 0.20, 0.41 and 3.60 mm under its Sandybridge, Prescott and Haswell
+    kernels; the front wheels advanced 97.9-100.7 mm. The bounds (10 mm of creep, a tenth of the
+    stroke; 6 mm on the advance) hold for all of these with a margin of 2.8x and 1.8x
+    (docs/reproducibility.md)."""
     sim = _flat_sim()
     try:
         front = np.array(["front" in w.name for w in sim.cfg.wheels])
@@ -147,7 +155,7 @@ def test_a_braked_group_anchors_a_stroke_of_the_slides():
         d = wheel_x() - x0
         assert mid == pytest.approx([0.08, 0.08], abs=4e-3)  # rate-limited at 5 cm/s
         assert sim.slide_positions() == pytest.approx([0.1, 0.1], abs=1e-3)
-        assert np.abs(d[~front]).max() < 3e-3
+        assert np.abs(d[~front]).max() < 1e-2
         assert d[front] == pytest.approx(0.1, abs=6e-3)
     finally:
         sim.close()
@@ -359,25 +367,37 @@ def test_the_trap_keeps_dings_exponent_in_the_cores_range():
         env.close()
 
 
-def test_mer_in_a_deep_trap_slip_control_gets_out_where_full_throttle_digs_in():
+def test_mer_in_a_deep_trap_slip_control_gets_out_where_full_throttle_digs_in(start_jitter):
     """The varying command that rate independence does not rule out (docs/environments.md):
     MER itself (no slides) in a short, soft trap with deep start holes, at 1.25 ms. Full
-    throttle spins down to the axle (0.04-0.05 m in 120 s); the slip controller gets out (seed
-    0: 40.6 s; in the first 30 s full throttle makes 0.050 m at mean slip 0.88). At MER's
-    default 2.5 ms the slip controller does not get out (0.23-0.26 m), not asserted here."""
+    throttle spins down to the axle (0.04-0.05 m in 120 s; in the first 30 s it makes 0.050 m
+    at mean slip 0.88); the slip controller gets out. At MER's default 2.5 ms the slip
+    controller does not get out (0.23-0.26 m), not asserted here.
+
+    Whether one episode of the slip controller gets out is a knife-edge: with 21 start poses
+    1e-12 apart (seed 0) it escaped in 19, in 39.5-47.3 s, and stalled at 0.24-0.27 m in 2
+    (docs/reproducibility.md). So four episodes from start poses 1e-12 apart must escape in
+    at least two, each within 50 s: at a 10 % chance of a stall per episode, a machine whose
+    last bits differ fails this 0.4 % of the time."""
     kw = dict(rover="mer", trap_length=1.5, exit_grade=0.5, exit_margin=0.3, trap_n1=2.0,
               start_sinkage=0.25, gravity=9.81, physics_dt=0.00125)
     env = gym.make("wtim_gym/SinkageEscape-v0", max_episode_steps=1000, **kw)
+    base = start_jitter.offset.copy()
+    times = []
     try:
         naive, naive_slip, naive_sink = _made_good(env, make_policy("naive", env), 600)
         slip_pol = make_policy("slip", env)
-        obs, info = env.reset(seed=0)
-        slip_pol.reset()
-        for _ in range(1000):  # 50 s
-            obs, _, term, trunc, info = env.step(slip_pol(obs, info))
-            if term or trunc:
-                break
+        for k in range(4):
+            start_jitter.offset[:] = base + np.random.default_rng(k).uniform(-1, 1, 3) * 1e-12
+            obs, info = env.reset(seed=0)
+            slip_pol.reset()
+            for _ in range(1000):  # 50 s
+                obs, _, term, trunc, info = env.step(slip_pol(obs, info))
+                if term or trunc:
+                    break
+            if info["is_success"]:
+                times.append(info["time"])
     finally:
         env.close()
     assert naive < 0.1 and naive_slip > 0.8 and naive_sink > 0.12
-    assert info["is_success"] and info["time"] < 46.0
+    assert len(times) >= 2 and max(times) < 50.0, times
