@@ -154,3 +154,28 @@ def test_episodes_are_bit_identical_under_every_forced_dispatch_path():
     assert first.count("\n") == 3
     for name, out in digests.items():
         assert out == first, f"{name} differs from the default path:\n{out}\n{first}"
+
+
+def test_start_offset_moves_the_start_pose_by_exactly_that_much():
+    """``start_offset`` (x, y, yaw) is added to the task's start pose before the rover is
+    placed; the default leaves it as it was, and a bad value names the key."""
+    import gymnasium as gym
+
+    poses = {}
+    for offset in [(0.0, 0.0, 0.0), (0.01, -0.02, 0.0), (0.0, 0.0, 0.05)]:
+        env = gym.make("wtim_gym/TractionControl-v0", start_offset=offset)
+        try:
+            env.reset(seed=1)
+            sim = env.unwrapped.sim
+            pos, _ = sim.base_pose()
+            poses[offset] = (pos.copy(), float(sim.roll_pitch_yaw()[2]))
+        finally:
+            env.close()
+    (p0, yaw0), (p1, yaw1), (_, yaw2) = poses.values()
+    assert p1 - p0 == pytest.approx([0.01, -0.02, 0.0], abs=1e-9)  # (its centre of mass)
+    assert yaw1 == yaw0 and yaw2 - yaw0 == pytest.approx(0.05, abs=1e-4)  # (settled)
+    for bad, key in [((0.2, 0.0, 0.0), r"start_offset\.x"), ((0.0, 0.0, float("nan")),
+                     r"start_offset\.yaw"), ((0.0, 0.0), "start_offset"),
+                     ((0.0, True, 0.0), r"start_offset\.y")]:
+        with pytest.raises(ValueError, match=key):
+            gym.make("wtim_gym/TractionControl-v0", start_offset=bad)

@@ -126,6 +126,9 @@ class RoverEnv(gym.Env):
                                                   Ding's n = n0 + n1|s| follows the kinematic
                                                   slip (0: instantaneous; Simulation's doc)
     render_width/height   320 / 240               rgb_array frame size [px], in [16, 4096]
+    start_offset          (0, 0, 0)               added to the task's start pose (x [m], y [m],
+                                                  yaw [rad]), each in [−0.1, 0.1]: perturbation
+                                                  studies (docs/reproducibility.md)
     ====================  ======================  ==============================================
 
     Every value is checked at construction: a bad one raises :class:`ValueError` naming the
@@ -174,6 +177,7 @@ class RoverEnv(gym.Env):
             "slip_sinkage_length": 1.0,
             "render_width": 320,
             "render_height": 240,
+            "start_offset": (0.0, 0.0, 0.0),
         }
 
     def __init__(self, render_mode: str | None = None,
@@ -253,6 +257,13 @@ class RoverEnv(gym.Env):
             check_real(c, f"reward.{k}", -1e6, 1e6)
         check_int(c, "render_width", 16, 4096, "px")
         check_int(c, "render_height", 16, 4096, "px")
+        offset = c["start_offset"]
+        if not (isinstance(offset, list | tuple) and len(offset) == 3):
+            raise ValueError(f"start_offset = {offset!r} is invalid: must be (x [m], y [m], "
+                             "yaw [rad]), each a real number in [-0.1, 0.1]")
+        for i, part in enumerate(("x", "y", "yaw")):
+            check_real({"start_offset": {part: offset[i]}}, f"start_offset.{part}", -0.1, 0.1,
+                       "rad" if part == "yaw" else "m")
 
     def _check_slip_sinkage(self, n1_key: str, soil_key: str) -> None:
         """Ding's n = n0 + n1 |s| of the soil at ``soil_key`` with the n1 at ``n1_key`` (None:
@@ -317,7 +328,9 @@ class RoverEnv(gym.Env):
             self._bullet = BulletConnection(gui=self.render_mode == "human")
         terrain = self._make_terrain()
         self.terrain = terrain
-        start = self._start_pose()
+        x, y, yaw = self._start_pose()
+        dx, dy, dyaw = (float(v) for v in self.config["start_offset"])
+        start = (x + dx, y + dy, yaw + dyaw)
         self.sim = Simulation(self.rover_cfg, terrain, options=self.options,
                               dt=self.config["physics_dt"], control=self.config["control"],
                               start=start, gui=self.render_mode == "human",
