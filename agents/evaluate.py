@@ -73,6 +73,7 @@ __all__ = [
     "make_env",
     "make_policy",
     "merge_results",
+    "parse_policy_spec",
     "plot_learning_curves",
     "plot_traces",
     "run_episode",
@@ -584,7 +585,9 @@ def merge_results(paths: Sequence[str | Path], pool: Sequence[str] = ()) -> tupl
 
 
 # ---------------------------------------------------------------------------------- CLI
-def _parse_policy(spec: str) -> tuple[str, str]:
+def parse_policy_spec(spec: str) -> tuple[str, str]:
+    """(label, spec) of a ``--policy`` argument: ``LABEL=SPEC``, a model ``.zip`` (labelled
+    ``ppo:<folder>/<stem>``) or a plain spec (its own label)."""
     head = spec.split("=", 1)[0]
     if "=" in spec and ":" not in head and not Path(spec).exists():  # label=spec
         label, s = spec.split("=", 1)
@@ -643,7 +646,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     seeds = list(range(args.seed, args.seed + args.episodes))
     results: dict[str, dict[str, Any]] = {}
     for spec in args.policy:
-        label, s = _parse_policy(spec)
+        label, s = parse_policy_spec(spec)
         if not args.quiet:
             print(f"{label}:", file=sys.stderr)
         if s.endswith(".zip"):
@@ -655,7 +658,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     env.close()
     meta = {"env_id": args.env, "env_kwargs": env_kwargs, "seeds": seeds,
             "git_commit": git_commit(),
-            "policies": dict(_parse_policy(s) for s in args.policy)}
+            "policies": dict(parse_policy_spec(s) for s in args.policy)}
     write_results(results, out, meta)
     plot_traces(results, out / "traces.png", title=f"{args.env} (seed {seeds[0]})")
     print(format_markdown(results, args.env))
