@@ -41,6 +41,8 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from wtim_gym.validation import check_bool, check_int, check_real, check_text
+
 if TYPE_CHECKING:  # pragma: no cover - import only for type checkers
     from wtim_gym.terramechanics import ModelOptions, Soil, Wheel
 
@@ -234,33 +236,15 @@ def _where(src: str, key: str) -> str:
 
 def _number(value: Any, key: str, src: str) -> float:
     """A finite float from a YAML scalar (numbers or numeric strings; not bools)."""
-    if isinstance(value, bool) or value is None:
-        raise ValueError(f"{_where(src, key)} must be a number, got {value!r}")
-    if isinstance(value, int | float):
-        out = float(value)
-    elif isinstance(value, str):
-        try:
-            out = float(value.strip())
-        except ValueError:
-            raise ValueError(f"{_where(src, key)} must be a number, got {value!r}") from None
-    else:
-        raise ValueError(f"{_where(src, key)} must be a number, got {type(value).__name__}")
-    if not math.isfinite(out):
-        raise ValueError(f"{_where(src, key)} must be finite, got {value!r}")
-    return out
+    return check_real(value, _where(src, key), strings=True)
 
 
 def _integer(value: Any, key: str, src: str) -> int:
-    x = _number(value, key, src)
-    if x != int(x):
-        raise ValueError(f"{_where(src, key)} must be an integer, got {value!r}")
-    return int(x)
+    return check_int(value, _where(src, key), strings=True, integral_floats=True)
 
 
 def _text(value: Any, key: str, src: str) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{_where(src, key)} must be text, got {type(value).__name__}")
-    return value
+    return check_text(value, _where(src, key), nonempty=False)
 
 
 def _split_meta(data: Mapping[str, Any], src: str) -> tuple[dict[str, str], dict[str, Any]]:
@@ -458,9 +442,7 @@ def load_options(data: Mapping[str, Any] | None = None, *, src: str = "") -> Mod
         if key in _OPTION_STR:
             kwargs[key] = _text(value, key, src)
         elif key in _OPTION_BOOL:
-            if not isinstance(value, bool):
-                raise ValueError(f"{_where(src, key)} must be true or false, got {value!r}")
-            kwargs[key] = value
+            kwargs[key] = check_bool(value, _where(src, key))
         elif key in _OPTION_INT:
             kwargs[key] = _integer(value, key, src)
         elif key in _OPTION_FLOAT:

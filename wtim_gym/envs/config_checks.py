@@ -1,19 +1,23 @@
-"""Checks of an environment's numeric config values, each error naming the key and its valid range.
+"""Checks of an environment's config values, each error naming the key and what it accepts.
 
 The environments call these from ``_validate_config`` (at construction, before anything is built),
 so that a bad value is a :class:`ValueError` there, never a NaN reward or observation, nor a
 ``TypeError`` or ``OverflowError`` from deep inside the terrain builder. Keys are dotted paths into
-the config (``"reward.w_energy"``); units are SI except where the key says ``_deg``.
+the config (``"reward.w_energy"``); units are SI except where the key says ``_deg``. The checks
+themselves are :mod:`wtim_gym.validation`'s (one set for every layer): these look the dotted key
+up in the config and add the terrain's own bounds.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from typing import Any
 
-__all__ = ["MAX_TERRAIN_SAMPLES", "check_int", "check_pair", "check_real", "check_terrain_grid",
-           "check_terrain_size", "config_value"]
+from wtim_gym import validation
+
+__all__ = ["MAX_TERRAIN_SAMPLES", "check_bool", "check_choice", "check_int", "check_mapping",
+           "check_pair", "check_real", "check_terrain_grid", "check_terrain_size", "config_value"]
 
 #: Largest height grid an environment builds (samples), as :class:`~wtim_gym.sim.terrain.Terrain`.
 MAX_TERRAIN_SAMPLES = 4_000_000
@@ -27,63 +31,49 @@ def config_value(config: Mapping[str, Any], key: str) -> Any:
     return value
 
 
-def _is_real(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
-    return f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
-
-
-def _inside(v: float, lo: float, hi: float, lo_open: bool, hi_open: bool) -> bool:
-    return (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-
-
 def check_real(config: Mapping[str, Any], key: str, lo: float = -math.inf, hi: float = math.inf,
                unit: str = "", *, lo_open: bool = False, hi_open: bool = False,
-               allow_none: bool = False, why: str = "") -> None:
-    """``config[key]`` must be a finite real number in the interval (or None if allowed)."""
-    value = config_value(config, key)
-    if allow_none and value is None:
-        return
-    if not (_is_real(value) and _inside(float(value), lo, hi, lo_open, hi_open)):
-        rng = ("a finite real number" if math.isinf(lo) and math.isinf(hi)
-               else f"a real number in {_interval(lo, hi, lo_open, hi_open)}")
-        raise ValueError(f"{key} = {value!r}{' ' + unit if unit else ''} is invalid: must be "
-                         f"{rng}{' or None' if allow_none else ''}{why}")
+               allow_none: bool = False, why: str = "") -> float | None:
+    """``config[key]`` must be a finite real number (not a bool) in the interval (or None if
+    allowed): :func:`wtim_gym.validation.check_real` at the dotted ``key``."""
+    return validation.check_real(config_value(config, key), key, lo, hi, unit, lo_open=lo_open,
+                                 hi_open=hi_open, allow_none=allow_none, why=why)
 
 
-def check_int(config: Mapping[str, Any], key: str, lo: int, hi: int, unit: str = "") -> None:
-    """``config[key]`` must be an integer in [lo, hi]."""
-    value = config_value(config, key)
-    if not (isinstance(value, int) and not isinstance(value, bool) and lo <= value <= hi):
-        raise ValueError(f"{key} = {value!r}{' ' + unit if unit else ''} is invalid: must be an "
-                         f"integer in [{lo}, {hi}]")
+def check_int(config: Mapping[str, Any], key: str, lo: int, hi: int, unit: str = "") -> int:
+    """``config[key]`` must be an integer (not a bool) in [lo, hi]."""
+    return validation.check_int(config_value(config, key), key, lo, hi, unit)
 
 
 def check_pair(config: Mapping[str, Any], key: str, lo: float, hi: float, unit: str = "", *,
-               ordered: bool = True, lo_open: bool = False, hi_open: bool = False) -> None:
+               ordered: bool = True, lo_open: bool = False, hi_open: bool = False,
+               why: str = "") -> tuple[float, float]:
     """``config[key]`` must be two finite real numbers in the interval (``ordered``: first <=
     second, a range)."""
-    value = config_value(config, key)
-    try:
-        a, b = value
-    except (TypeError, ValueError):
-        a = b = None
-    ok = (_is_real(a) and _is_real(b) and _inside(float(a), lo, hi, lo_open, hi_open)
-          and _inside(float(b), lo, hi, lo_open, hi_open) and (not ordered or a <= b))
-    if not ok:
-        raise ValueError(f"{key} = {value!r}{' ' + unit if unit else ''} is invalid: must be two "
-                         f"real numbers in {_interval(lo, hi, lo_open, hi_open)}"
-                         f"{' with the first <= the second' if ordered else ''}")
+    return validation.check_pair(config_value(config, key), key, lo, hi, unit, ordered=ordered,
+                                 lo_open=lo_open, hi_open=hi_open, why=why)
+
+
+def check_bool(config: Mapping[str, Any], key: str) -> bool:
+    """``config[key]`` must be True or False."""
+    return validation.check_bool(config_value(config, key), key)
+
+
+def check_choice(config: Mapping[str, Any], key: str, choices: Collection[str]) -> str:
+    """``config[key]`` must be one of the words ``choices``."""
+    return validation.check_choice(config_value(config, key), key, choices)
+
+
+def check_mapping(config: Mapping[str, Any], key: str, what: str = "") -> Mapping[str, Any]:
+    """``config[key]`` must be a mapping with text keys."""
+    return validation.check_mapping(config_value(config, key), key, what=what)
 
 
 def check_terrain_grid(config: Mapping[str, Any], size_x: float, size_y: float,
                        spacing_key: str = "terrain_spacing") -> None:
     """The spacing at ``spacing_key`` must be in (0.005, 0.5] m and the grid of a size_x x size_y m
     terrain at that spacing at most :data:`MAX_TERRAIN_SAMPLES` samples."""
-    check_real(config, spacing_key, 0.005, 0.5, "m", lo_open=True)
-    h = float(config_value(config, spacing_key))
+    h = check_real(config, spacing_key, 0.005, 0.5, "m", lo_open=True)
     n = (int(round(size_x / h)) + 1) * (int(round(size_y / h)) + 1)
     if n > MAX_TERRAIN_SAMPLES:
         raise ValueError(f"{spacing_key} = {h!r} m is invalid for a {size_x:g} x {size_y:g} m "
@@ -94,7 +84,7 @@ def check_terrain_grid(config: Mapping[str, Any], size_x: float, size_y: float,
 def check_terrain_size(config: Mapping[str, Any]) -> tuple[float, float]:
     """``terrain_size`` must be two lengths in [2, 200] m and the grid at ``terrain_spacing``
     within :func:`check_terrain_grid`'s bounds; returns (length along x, width along y) [m]."""
-    check_pair(config, "terrain_size", 2.0, 200.0, "m", ordered=False)
-    sx, sy = (float(v) for v in config_value(config, "terrain_size"))
+    sx, sy = check_pair(config, "terrain_size", 2.0, 200.0, "m", ordered=False,
+                        why=" (length along x, width along y)")
     check_terrain_grid(config, sx, sy)
     return sx, sy

@@ -75,6 +75,8 @@ from typing import Any
 
 import numpy as np
 
+from wtim_gym.validation import check_bool, check_real
+
 __all__ = [
     "MOTOR_PRESETS",
     "MotorBank",
@@ -88,16 +90,9 @@ __all__ = [
 
 def _check(name: str, value: float, lo: float, hi: float, *, lo_open: bool = False,
            hi_open: bool = False, allow_inf: bool = False) -> None:
-    """Raise ValueError naming the field unless lo (<|<=) value (<|<=) hi and finite."""
-    v = float(value)
-    if math.isnan(v) or (math.isinf(v) and not allow_inf):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    low_ok = v > lo if lo_open else v >= lo
-    high_ok = v < hi if hi_open else v <= hi
-    if not (low_ok and high_ok):
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        raise ValueError(f"{name} must be in {lb}{lo}, {hi}{rb}, got {value!r}")
+    """Raise ValueError naming the field unless lo (<|<=) value (<|<=) hi, a real number (not a
+    bool) and finite (or infinite, if ``allow_inf``): :func:`wtim_gym.validation.check_real`."""
+    check_real(value, name, lo, hi, lo_open=lo_open, hi_open=hi_open, allow_inf=allow_inf)
 
 
 @dataclass(frozen=True)
@@ -199,8 +194,7 @@ class SpeedLoopGains:
         _check("kp", self.kp, 0.0, math.inf, hi_open=True)
         _check("ki", self.ki, 0.0, math.inf, hi_open=True)
         _check("k_aw", self.k_aw, 0.0, 1.0)
-        if not isinstance(self.feedforward, bool):
-            raise ValueError(f"feedforward must be true or false, got {self.feedforward!r}")
+        check_bool(self.feedforward, "feedforward")
 
 
 def magmotor_s28_like(**overrides: Any) -> MotorParams:
@@ -265,11 +259,8 @@ def motor_params_from_mapping(data: Mapping[str, Any], *, src: str = "motor") ->
     for key, value in d.items():
         if key == "name":
             values[key] = str(value)
-        else:
-            try:
-                values[key] = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{src}.{key}: must be a number, got {value!r}") from None
+        else:  # a number (YAML: numeric text too; not a bool), its range MotorParams'
+            values[key] = check_real(value, f"{src}.{key}", allow_inf=True, strings=True)
     try:
         if preset is not None:
             if preset not in MOTOR_PRESETS:
@@ -298,11 +289,8 @@ def speed_loop_from_mapping(data: Mapping[str, Any], *, src: str = "speed_loop")
     for key, value in data.items():
         if key == "feedforward":
             kw[key] = value
-        else:
-            try:
-                kw[key] = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f"{src}.{key}: must be a number, got {value!r}") from None
+        else:  # a number (YAML: numeric text too; not a bool), its range SpeedLoopGains'
+            kw[key] = check_real(value, f"{src}.{key}", allow_inf=True, strings=True)
     try:
         return SpeedLoopGains(**kw)
     except TypeError as exc:

@@ -25,6 +25,7 @@ from wtim_gym.sim.motor import (
     motor_params_from_mapping,
     speed_loop_from_mapping,
 )
+from wtim_gym.validation import check_bool, check_int, check_mapping, check_real, check_text
 
 __all__ = [
     "DifferentialSpec",
@@ -45,26 +46,16 @@ _META = ("name", "description", "source", "notes")
 
 def _num(value: Any, where: str, lo: float = -math.inf, hi: float = math.inf, *,
          lo_open: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: must be a number, got {value!r}") from None
-    if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
-        lb = "(" if lo_open else "["
-        raise ValueError(f"{where}: must be in {lb}{lo}, {hi}], got {value!r}")
-    return v
+    """A YAML number (numeric text too, not a bool) in [lo, hi] (``lo_open``: (lo, hi])."""
+    return check_real(value, where, lo, hi, lo_open=lo_open, strings=True)
 
 
 def _text(value: Any, where: str) -> str:
-    if not isinstance(value, str) or not value:
-        raise ValueError(f"{where}: must be non-empty text, got {value!r}")
-    return value
+    return check_text(value, where)
 
 
 def _mapping(value: Any, where: str) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ValueError(f"{where}: must be a mapping, got {type(value).__name__}")
-    return value
+    return check_mapping(value, where)
 
 
 def _keys(data: Mapping[str, Any], allowed: set[str], where: str,
@@ -291,10 +282,8 @@ def _wheel(data: Mapping[str, Any], defaults: Mapping[str, Any], where: str) -> 
     radius = _num(d["radius"], f"{where}.radius", 0.0, 10.0, lo_open=True)
     width = _num(d["width"], f"{where}.width", 0.0, 10.0, lo_open=True)
     hg = _num(d.get("grouser_height", 0.0), f"{where}.grouser_height", 0.0, radius)
-    count_raw = d.get("grouser_count", 0)
-    if isinstance(count_raw, bool) or int(count_raw) != count_raw or count_raw < 0:
-        raise ValueError(f"{where}.grouser_count: must be an integer >= 0, got {count_raw!r}")
-    count = int(count_raw)
+    count = check_int(d.get("grouser_count", 0), f"{where}.grouser_count", 0, strings=True,
+                      integral_floats=True)
     thick = _num(d.get("grouser_thickness", 0.0), f"{where}.grouser_thickness", 0.0, radius)
     eq43 = count * thick / (2.0 * math.pi * radius)
     if "grouser_ratio" in d:
@@ -306,9 +295,7 @@ def _wheel(data: Mapping[str, Any], defaults: Mapping[str, Any], where: str) -> 
         if eq43 > 1.0:
             raise ValueError(f"{where}: grousers cover more than the rim (mu = {eq43:.3f})")
         mu = eq43
-    driven = d.get("driven", True)
-    if not isinstance(driven, bool):
-        raise ValueError(f"{where}.driven: must be true or false, got {driven!r}")
+    driven = check_bool(d.get("driven", True), f"{where}.driven")
     steer = d.get("steer_joint")
     if steer is not None:
         steer = _text(steer, f"{where}.steer_joint")

@@ -73,6 +73,7 @@ from wtim_gym.sim.rover_assets import (
 from wtim_gym.sim.rover_config import RoverConfig, load_rover_config
 from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import ModelOptions, Wheel, steady_state, wheel_forces
+from wtim_gym.validation import check_real
 
 __all__ = ["Simulation", "SimulationError", "WheelReadout"]
 
@@ -91,20 +92,17 @@ SOIL_DT_LIMIT = 0.005
 
 
 def check_gravity(gravity: float) -> None:
-    """Raise ValueError unless ``gravity`` is a number in (0, 100) m/s² (Simulation and the
-    environments' config share this check)."""
-    if not (isinstance(gravity, int | float) and math.isfinite(gravity)
-            and 0.0 < gravity < 100.0):
-        raise ValueError(f"gravity = {gravity!r} m/s^2 is invalid: must be in (0, 100) "
-                         "(Earth 9.80665, Mars 3.721, Moon 1.62)")
+    """Raise ValueError unless ``gravity`` is a real number (not a bool) in (0, 100) m/s²
+    (Simulation and the environments' config share this check)."""
+    check_real(gravity, "gravity", 0.0, 100.0, "m/s^2", lo_open=True, hi_open=True,
+               why=" (Earth 9.80665, Mars 3.721, Moon 1.62)")
 
 
 def check_slip_sinkage_length(length: float) -> None:
-    """Raise ValueError unless ``length`` is a number in [0, 1000] wheel radii."""
-    if not (isinstance(length, int | float) and math.isfinite(length)
-            and 0.0 <= length <= 1e3):
-        raise ValueError(f"slip_sinkage_length = {length!r} wheel radii is invalid: must be in "
-                         "[0, 1000] (0: the instantaneous law)")
+    """Raise ValueError unless ``length`` is a real number (not a bool) in [0, 1000] wheel
+    radii."""
+    check_real(length, "slip_sinkage_length", 0.0, 1e3, "wheel radii",
+               why=" (0: the instantaneous law)")
 
 
 def _reset_client(client: tuple[Any, int]) -> tuple[Any, int]:

@@ -30,6 +30,7 @@ import numpy as np
 
 from wtim_gym import _wtim_sim
 from wtim_gym.terramechanics import Soil
+from wtim_gym.validation import check_bool, check_real
 
 __all__ = ["SoilMemory", "Terrain"]
 
@@ -62,13 +63,9 @@ class SoilMemory:
     compaction: bool = False
 
     def __post_init__(self) -> None:
-        if not isinstance(self.compaction, bool):
-            raise ValueError(f"SoilMemory.compaction must be True or False, got "
-                             f"{self.compaction!r}")
-        for name in ("dig_rate", "dig_slip0", "max_dig", "spoil_length"):
-            value = getattr(self, name)
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ValueError(f"SoilMemory.{name} must be a real number, got {value!r}")
+        check_bool(self.compaction, "SoilMemory.compaction")
+        for name in ("dig_rate", "dig_slip0", "max_dig", "spoil_length"):  # ranges: the core's
+            check_real(getattr(self, name), f"SoilMemory.{name}", allow_inf=True)
         try:
             _wtim_sim.memory_check(*self.as_tuple())
         except ValueError as exc:
