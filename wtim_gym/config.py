@@ -49,6 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover - import only for type checkers
 __all__ = [
     "CONFIG_ENV",
     "ConfigNotFoundError",
+    "DuplicateKeyError",
     "Experiment",
     "ExperimentCase",
     "config_dir",
@@ -155,14 +156,44 @@ def config_dir() -> Path:
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+class DuplicateKeyError(ValueError):
+    """A YAML mapping that gives one key twice (PyYAML would keep the last silently)."""
+
+
+class _UniqueKeyLoader(_SAFE_LOADER):  # type: ignore[misc, valid-type]
+    """The safe loader, refusing a mapping that repeats a key (``<<`` merges may override)."""
+
+    def construct_mapping(self, node, deep=False):  # noqa: ANN001 - PyYAML's signature
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise DuplicateKeyError(f"duplicate key {key!r} (lines {seen[key]} and "
+                                                f"{line}): each key may be given once")
+                    seen[key] = line
+                except TypeError:  # an unhashable key: PyYAML's own error follows
+                    continue
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read one YAML file whose top level is a mapping and return it as a ``dict``.
 
-    Raises :class:`ValueError` if the document is not a mapping (an empty file is one too).
+    Raises :class:`ValueError` if the document is not a mapping (an empty file is one too) and
+    :class:`DuplicateKeyError` (a ValueError) naming the key and the file if a mapping gives a
+    key twice.
     """
     p = Path(path)
     with p.open("r", encoding="utf-8") as fh:
-        data = yaml.load(fh, Loader=_SAFE_LOADER)
+        try:
+            data = yaml.load(fh, Loader=_UniqueKeyLoader)
+        except DuplicateKeyError as exc:
+            raise DuplicateKeyError(f"{p}: {exc}") from None
     if not isinstance(data, dict):
         raise ValueError(f"{p}: the top level must be a mapping, got {type(data).__name__}")
     return data
