@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wtim_gym.envs.config_checks import check_int, check_pair, check_real
+from wtim_gym.envs.config_checks import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_mapping,
+    check_pair,
+    check_real,
+    config_value,
+)
 from wtim_gym.sim.bullet_client import BulletConnection
 from wtim_gym.sim.readout import (
     MOTOR_CURRENT,
@@ -35,8 +44,11 @@ from wtim_gym.sim.readout import (
 )
 from wtim_gym.sim.simulation import SimulationError, check_gravity, check_slip_sinkage_length
 from wtim_gym.terramechanics import ModelOptions, Soil
+from wtim_gym.validation import invalid
 
-__all__ = ["RoverEnv", "merge_config", "load_env_config"]
+__all__ = ["RoverEnv", "merge_config", "load_env_config", "resolve_soil"]
+
+_UNSET: Any = object()
 
 OBSERVATION_SETS = ("proprioceptive", "privileged")
 # the episode ends when the base comes this close to the terrain's edge [m]: beyond the grid the
@@ -88,12 +100,34 @@ def load_env_config(name_or_path: str | Path) -> dict[str, Any]:
     return data
 
 
-def _soil(value: Soil | str) -> Soil:
+def resolve_soil(value: Any, key: str) -> Soil:
+    """The :class:`Soil` of the config value at ``key``: a Soil, a name of ``configs/soils`` or
+    a path to a soil YAML file; anything else, an unknown name or a bad file is a ValueError
+    naming ``key`` (an unknown name: :class:`~wtim_gym.config.ConfigNotFoundError`, listing
+    the soils there are)."""
     if isinstance(value, Soil):
         return value
-    from wtim_gym.config import load_soil
+    from wtim_gym.config import ConfigNotFoundError, list_soils, load_soil
 
-    return load_soil(value)
+    if not (isinstance(value, str | os.PathLike) and os.fspath(value)):
+        raise invalid(key, value, "a Soil, a soil name of configs/soils (" + ", ".join(
+            list_soils()) + ") or a path to a soil YAML file")
+    try:
+        return load_soil(value)
+    except ConfigNotFoundError as e:
+        raise ConfigNotFoundError(f"{key}: {e}") from None
+    except ValueError as e:
+        raise ValueError(f"{key}: {e}") from None
+
+
+def _check_rover(value: Any) -> None:
+    """``rover`` must be a name of ``configs/rovers`` or a path to a rover YAML file (whether
+    one exists is :func:`~wtim_gym.sim.rover_config.load_rover_config`'s to say)."""
+    if not (isinstance(value, str | os.PathLike) and os.fspath(value)):
+        from wtim_gym.sim.rover_config import list_rovers
+
+        raise invalid("rover", value, "a rover name of configs/rovers (" + ", ".join(
+            list_rovers()) + ") or a path to a rover YAML file")
 
 
 class RoverEnv(gym.Env):
@@ -185,6 +219,7 @@ class RoverEnv(gym.Env):
         self.config = merge_config(cfg, kwargs)
         from wtim_gym.sim.rover_config import load_rover_config
 
+        _check_rover(self.config["rover"])
         self.rover_cfg = load_rover_config(self.config["rover"])
         if self.config["physics_dt"] is None:
             self.config["physics_dt"] = self.rover_cfg.physics_dt
@@ -196,7 +231,6 @@ class RoverEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(self.config["control_rate"]))}
         self.frame_skip = max(1, int(round(1.0 / (self.config["control_rate"]
                                                   * self.config["physics_dt"]))))
-        self.options = ModelOptions(**self.config["soil_options"])
         n_drive = len(self.rover_cfg.driven_wheels)
         n_steer = len(self.rover_cfg.steerable_wheels)
         slides = self.rover_cfg.slides
@@ -227,20 +261,22 @@ class RoverEnv(gym.Env):
         self._current_max = np.asarray(bank.I_max, dtype=float)
 
     def _validate_config(self) -> None:
+        """Check every common key's type and range (a ValueError naming the key and what it
+        accepts); build :attr:`options` from ``soil_options``. The tasks extend this with their
+        own keys and resolve their soils (:meth:`_resolve_soil`)."""
         c = self.config
-        if c["control"] not in CONTROL_MODES:
-            raise ValueError(f"control = {c['control']!r}: must be one of {CONTROL_MODES}")
-        if c["observation"] not in OBSERVATION_SETS:
-            raise ValueError(f"observation = {c['observation']!r}: must be one of "
-                             f"{OBSERVATION_SETS}")
-        if not (isinstance(c["control_rate"], int | float) and 1.0 <= c["control_rate"] <= 100.0):
-            raise ValueError(f"control_rate = {c['control_rate']!r} Hz: must be in [1, 100]")
-        if not (isinstance(c["physics_dt"], int | float) and 1e-4 <= c["physics_dt"] <= 0.02):
-            raise ValueError(f"physics_dt = {c['physics_dt']!r} s: must be in [1e-4, 0.02]")
+        self._soils: dict[str, Soil] = {}
+        check_choice(c, "control", CONTROL_MODES)
+        check_choice(c, "observation", OBSERVATION_SETS)
+        check_real(c, "control_rate", 1.0, 100.0, "Hz")
+        check_real(c, "physics_dt", 1e-4, 0.02, "s", why=" (None: the rover's)")
         check_slip_sinkage_length(c["slip_sinkage_length"])
         check_gravity(c["gravity"])
         if c["physics_dt"] * c["control_rate"] > 1.0:
-            raise ValueError("physics_dt must not exceed the control period 1/control_rate")
+            raise ValueError(f"physics_dt = {c['physics_dt']!r} s is invalid: must not exceed "
+                             f"the control period 1/control_rate = {1.0 / c['control_rate']:g} s")
+        check_bool(c, "domain_randomization")
+        check_mapping(c, "dr_ranges", "of soil parameter names to (lo, hi) ranges")
         for k in c["dr_ranges"]:
             if k not in DEFAULT_DR_RANGES:
                 raise ValueError(f"dr_ranges.{k}: unknown soil parameter; valid: "
@@ -249,10 +285,54 @@ class RoverEnv(gym.Env):
                 check_pair(c, "dr_ranges.phi", -0.5, 0.5, "rad")
             else:  # factors on the soil's value
                 check_pair(c, f"dr_ranges.{k}", 0.0, 10.0, lo_open=True)
+        check_mapping(c, "reward", "of reward weight names to numbers")
         for k in c["reward"]:
             check_real(c, f"reward.{k}", -1e6, 1e6)
+        self.options = self._model_options()
         check_int(c, "render_width", 16, 4096, "px")
         check_int(c, "render_height", 16, 4096, "px")
+
+    def _model_options(self) -> ModelOptions:
+        """``soil_options`` as :class:`ModelOptions` (errors naming ``soil_options``)."""
+        opts = check_mapping(self.config, "soil_options", "of ModelOptions fields")
+        fields = [f.name for f in dataclasses.fields(ModelOptions) if f.init]
+        for k in opts:
+            if k not in fields:
+                raise ValueError(f"soil_options.{k}: unknown ModelOptions field; valid: "
+                                 f"{', '.join(fields)}")
+        try:
+            return ModelOptions(**opts)
+        except ValueError as e:
+            raise ValueError(f"soil_options: {e}") from None
+
+    def _resolve_soil(self, key: str, value: Any = _UNSET) -> Soil:
+        """The soil of the config key ``key`` (``value``: given instead of looked up, for an
+        entry of a list such as ``soils[1]``), loaded once at construction and checked against
+        ``soil_options``; kept in ``self._soils[key]`` for the episodes' terrains."""
+        soil = resolve_soil(config_value(self.config, key) if value is _UNSET else value, key)
+        try:
+            soil.check(self.options)
+        except ValueError as e:
+            raise ValueError(f"{key} ({soil.name or 'a Soil'}) does not fit soil_options: "
+                             f"{e}") from None
+        self._soils[key] = soil
+        return soil
+
+    def _check_memory(self) -> None:
+        """``memory`` must be a mapping of :class:`~wtim_gym.sim.terrain.SoilMemory` fields
+        whose values SoilMemory accepts."""
+        from wtim_gym.sim.terrain import SoilMemory
+
+        fields = {f.name for f in dataclasses.fields(SoilMemory)}
+        mem = check_mapping(self.config, "memory", "of SoilMemory fields")
+        for k in mem:
+            if k not in fields:
+                raise ValueError(f"memory.{k}: unknown SoilMemory field; valid: "
+                                 f"{', '.join(sorted(fields))}")
+        try:
+            SoilMemory(**mem)
+        except ValueError as e:
+            raise ValueError(f"memory: {e}") from None
 
     def _check_slip_sinkage(self, n1_key: str, soil_key: str) -> None:
         """Ding's n = n0 + n1 |s| of the soil at ``soil_key`` with the n1 at ``n1_key`` (None:
@@ -261,7 +341,7 @@ class RoverEnv(gym.Env):
         n1 = c[n1_key]
         if n1 is None:
             return
-        n0 = _soil(c[soil_key]).n
+        n0 = self._soils[soil_key].n
         if n0 + n1 > MAX_SINKAGE_EXPONENT:
             raise ValueError(f"{n1_key} = {n1!r} is invalid for {soil_key} {c[soil_key]!r} "
                              f"(n = {n0:g}): n + {n1_key} must be <= {MAX_SINKAGE_EXPONENT:g}, "

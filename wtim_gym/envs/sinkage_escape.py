@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import OFF_TERRAIN_MARGIN, RoverEnv, _soil
+from wtim_gym.envs.base import OFF_TERRAIN_MARGIN, RoverEnv
 from wtim_gym.envs.config_checks import check_real, check_terrain_size
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
@@ -154,31 +154,41 @@ class SinkageEscapeEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
+        self._resolve_soil("firm_soil")
+        self._resolve_soil("trap_soil")
         sx, _ = check_terrain_size(c)
-        length = c["trap_length"]
-        if not (isinstance(length, int | float) and 0.5 <= length <= 0.9 * sx):
-            raise ValueError(f"trap_length = {length!r} m is invalid: must be in [0.5, "
-                             f"{0.9 * sx:g}] (0.9 x the terrain's length)")
-        grade = c["exit_grade"]
-        if not (isinstance(grade, int | float) and 0.0 <= grade <= 0.5 * length):
-            raise ValueError(f"exit_grade = {grade!r} m is invalid: must be in [0, "
-                             f"{0.5 * length:g}] (half the trap_length)")
-        n1 = c["trap_n1"]
-        if not (isinstance(n1, int | float) and 0.0 <= n1 <= 5.0):
-            raise ValueError(f"trap_n1 = {n1!r} is invalid: must be in [0, 5]")
+        length = check_real(c, "trap_length", 0.5, 0.9 * sx, "m",
+                            why=f" (0.9 x the terrain's length, terrain_size[0] = {sx:g} m)")
+        check_real(c, "exit_grade", 0.0, 0.5 * length, "m", why=" (half the trap_length)")
+        check_real(c, "trap_n1", 0.0, 5.0)
         self._check_slip_sinkage("trap_n1", "trap_soil")
-        check_real(c, "exit_margin", 0.0, 0.5 * (sx - length) - OFF_TERRAIN_MARGIN, "m",
-                   why=" (the goal at least 0.5 m inside the terrain's end)")
+        margin = check_real(c, "exit_margin", 0.0, math.inf, "m")
+        room = 0.5 * (sx - length) - OFF_TERRAIN_MARGIN  # from the trap's end to the goal's limit
+        if margin > room and room > 0.0:  # exit_margin too long for this terrain and trap
+            check_real(c, "exit_margin", 0.0, room, "m",
+                       why=f" (the goal at least {OFF_TERRAIN_MARGIN:g} m inside the terrain's "
+                           f"end: (terrain_size[0] - trap_length) / 2 - {OFF_TERRAIN_MARGIN:g} "
+                           f"with terrain_size[0] = {sx:g} m, trap_length = {length:g} m)")
+        elif margin > room:  # no room for any margin: the terrain is too short for the trap
+            need = length + 2.0 * (margin + OFF_TERRAIN_MARGIN)
+            raise ValueError(
+                f"terrain_size = {c['terrain_size']!r} m is invalid for trap_length = "
+                f"{length:g} m and exit_margin = {margin:g} m: the terrain's length along x "
+                f"(terrain_size[0] = {sx:g} m) must be >= trap_length + 2 (exit_margin + "
+                f"{OFF_TERRAIN_MARGIN:g}) = {need:g} m, so that the goal lies "
+                f"{OFF_TERRAIN_MARGIN:g} m inside the terrain's end (terrain_size is (length "
+                f"along x, width along y); or a shorter trap_length)")
         check_real(c, "start_sinkage", 0.0, 1.0, "wheel radii")
         check_real(c, "start_sinkage_jitter", 0.0, 1.0, "wheel radii")
         check_real(c, "start_wall_deg", 0.0, 90.0, "deg", lo_open=True, hi_open=True)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         check_real(c, "settle_time", 0.0, 60.0, "s")
+        self._check_memory()
 
     def _make_terrain(self) -> Terrain:
         c = self.config
-        firm = _soil(c["firm_soil"])
-        trap = _soil(c["trap_soil"])
+        firm = self._soils["firm_soil"]
+        trap = self._soils["trap_soil"]
         trap = dataclasses.replace(trap, n1=float(c["trap_n1"]))
         firm, trap = self._randomised_soils([firm, trap])
         # soil 2: the trap soil without slip-sinkage, used only while the rover settles into its

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.base import RoverEnv
 from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
@@ -91,6 +91,7 @@ class SlopeTraversalEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
+        self._resolve_soil("soil")
         sx, sy = check_terrain_size(c)
         check_real(c, "slope_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True,
                    allow_none=True)
@@ -98,14 +99,17 @@ class SlopeTraversalEnv(RoverEnv):
         check_real(c, "soil_n1", 0.0, 5.0, allow_none=True)
         self._check_slip_sinkage("soil_n1", "soil")
         check_real(c, "start_distance", 0.0, sx - 2.0, "m", lo_open=True,
-                   why=" (the goal at least 0.5 m inside the terrain)")
+                   why=f" (the goal at least 0.5 m inside the terrain, terrain_size[0] = "
+                       f"{sx:g} m)")
         check_real(c, "goal_offset", -(sy - 2.0), sy - 2.0, "m",
-                   why=" (start and goal at least 1 m inside the terrain's sides)")
+                   why=f" (start and goal at least 1 m inside the terrain's sides, "
+                       f"terrain_size[1] = {sy:g} m)")
         check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
         check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
         check_real(c, "stuck_progress", 0.0, 100.0, "m")
+        self._check_memory()
 
     def _make_terrain(self) -> Terrain:
         from wtim_gym.sim.terrain import SoilMemory
@@ -116,7 +120,7 @@ class SlopeTraversalEnv(RoverEnv):
             self.slope = math.radians(self.np_random.uniform(lo, hi))
         else:
             self.slope = math.radians(float(c["slope_deg"]))
-        soil = _soil(c["soil"])
+        soil = self._soils["soil"]
         if c.get("soil_n1") is not None:
             soil = dataclasses.replace(soil, n1=float(c["soil_n1"]))
         (soil,) = self._randomised_soils([soil])

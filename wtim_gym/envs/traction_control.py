@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.base import RoverEnv
 from wtim_gym.envs.config_checks import check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 
@@ -73,13 +73,13 @@ class TractionControlEnv(RoverEnv):
         if isinstance(soils, str) or not isinstance(soils, list | tuple) or not soils:
             raise ValueError(f"soils = {soils!r} is invalid: must be a list of one or more soil "
                              "names (configs/soils) or Soil objects")
-        for s in soils:
-            _soil(s)  # an unknown name: ValueError listing the available ones
+        self._course_soils = [self._resolve_soil(f"soils[{i}]", s) for i, s in enumerate(soils)]
         check_real(c, "strip_length", 0.1, 1000.0, "m")
         check_real(c, "course_length", 0.0, 1000.0, "m", lo_open=True)
         check_real(c, "target_speed", 0.0, 5.0, "m/s", lo_open=True)
         check_terrain_grid(c, float(c["course_length"]) + 6.0, 4.0)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
+        self._check_memory()
 
     def _observation_size(self) -> int:
         return super()._observation_size() + 1
@@ -95,7 +95,7 @@ class TractionControlEnv(RoverEnv):
 
     def _make_terrain(self) -> Terrain:
         c = self.config
-        soils = self._randomised_soils([_soil(s) for s in c["soils"]])
+        soils = self._randomised_soils(list(self._course_soils))
         L = c["course_length"] + 6.0
         h = c["terrain_spacing"]
         nx, ny = int(round(L / h)) + 1, int(round(4.0 / h)) + 1
