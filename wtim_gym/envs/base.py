@@ -17,6 +17,7 @@ import copy
 import dataclasses
 import math
 import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -414,8 +415,15 @@ class RoverEnv(gym.Env):
         self._last_goal_dist = self._start_goal_dist
         self._energy_prev = 0.0
         self._off_terrain = False
+        self._diverged = False
         with self.sim.cached_readout():
-            return self._observation(), self._info({}, False)
+            obs = self._observation()
+            if not math.isfinite(obs.sum()):
+                bad = self._nonfinite_parts(obs, 0.0, 0.0)
+                raise SimulationError(f"non-finite {', '.join(bad)} at reset: the episode's "
+                                      "start state diverged (settling on this soil)")
+            self._last_obs = obs.copy()
+            return obs, self._info({}, False)
 
     def step(self, action):
         if self.sim is None:
@@ -429,37 +437,74 @@ class RoverEnv(gym.Env):
         a = np.array([-1.0 if v < -1.0 else (1.0 if v > 1.0 else v) for v in vals])
         self._apply_action(a)
         sim = self.sim
-        diverged, snap = False, None
+        snap, error = None, None
         try:
             snap = sim.step_and_snapshot(self.frame_skip)
-        except SimulationError:
-            diverged = True
+        except SimulationError as exc:
+            error = exc
         self._steps += 1
         with sim.cached_readout(snap):
-            return self._finish_step(a, diverged)
+            return self._finish_step(a, error)
 
-    def _finish_step(self, a: np.ndarray, diverged: bool):
+    def _finish_step(self, a: np.ndarray, error: SimulationError | None):
         sim = self.sim
         pos = sim.snapshot().position
         goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
         energies = sim.power.propulsion_energies()
         energy = energies[0]
-        off = not sim.terrain.contains(pos[0], pos[1], OFF_TERRAIN_MARGIN)
+        self._prev_action[...] = a
+        obs = self._observation()
+        # a non-finite state (NaN or inf anywhere the observation or reward reads it) is the
+        # physics diverging, like a SimulationError: reported, never handed to the agent
+        bad = ([] if math.isfinite(obs.sum() + goal_dist + energy)
+               else self._nonfinite_parts(obs, goal_dist, energy))
+        diverged = error is not None or bool(bad)
+        off = math.isfinite(pos[0] + pos[1]) and not sim.terrain.contains(pos[0], pos[1],
+                                                                           OFF_TERRAIN_MARGIN)
         self._off_terrain = off
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
                 "energy": energy - self._energy_prev, "diverged": diverged, "off_terrain": off}
         terms, terminated = self._reward(a, step)
+        reward = float(sum(terms.values()))
+        if not math.isfinite(reward):  # a term the observation does not show (e.g. the slip)
+            bad += [f"reward_{k}" for k, v in terms.items() if not math.isfinite(v)]
+            terms = {k: (v if math.isfinite(v) else 0.0) for k, v in terms.items()}
+            reward = float(sum(terms.values()))
+            diverged = True
         if diverged or off:
             terminated = True
         self._last_goal_dist = goal_dist
         self._energy_prev = energy
-        self._prev_action[...] = a
-        reward = float(sum(terms.values()))
-        obs = self._observation()
+        self._diverged = diverged
+        if diverged:
+            obs = self._last_obs.copy()
+            self._warn_diverged(error, bad)
+        else:
+            self._last_obs = obs.copy()
         info = self._info(terms, bool(terminated), energies)
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(terminated), False, info
+
+    def _nonfinite_parts(self, obs: np.ndarray, goal_dist: float, energy: float) -> list[str]:
+        """Names of what is not finite: observation entries (:meth:`obs_index`'s keys), the
+        base position, the energy meter."""
+        bad = [f"observation {k!r}" for k, sl in self._obs_slices.items()
+               if not np.isfinite(obs[sl]).all()]
+        if not math.isfinite(goal_dist):
+            bad.append("position")
+        if not math.isfinite(energy):
+            bad.append("energy")
+        return bad
+
+    def _warn_diverged(self, error: SimulationError | None, bad: list[str]) -> None:
+        name = self.spec.id if getattr(self, "spec", None) is not None else type(self).__name__
+        what = (f"the simulation raised SimulationError ({error})" if error is not None
+                else f"non-finite {', '.join(bad)}")
+        warnings.warn(f"{name}: the physics diverged at step {self._steps} (t = "
+                      f"{self.sim.time:.4g} s): {what}; the episode ends (terminated, "
+                      "info['diverged'] = True), the observation returned is the last finite "
+                      "one and non-finite reward terms count 0", RuntimeWarning, stacklevel=4)
 
     def _apply_action(self, a: np.ndarray) -> None:
         drive = a[: self.n_drive]
@@ -530,8 +575,6 @@ class RoverEnv(gym.Env):
             obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
                                 math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
         self._extra_observation(obs)
-        if not math.isfinite(obs.sum()):  # (nan_to_num changes nothing in a finite vector)
-            obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
         return obs
 
     def _extra_observation(self, obs: np.ndarray) -> None:
@@ -570,6 +613,7 @@ class RoverEnv(gym.Env):
             "motor_speed": ms[:, MOTOR_OMEGA],
             "is_success": bool(getattr(self, "_success", False)),
             "off_terrain": bool(getattr(self, "_off_terrain", False)),
+            "diverged": bool(getattr(self, "_diverged", False)),
             "episode_energy": energy,
             "episode_energy_per_metre": energy / made_good if moved else math.inf,
             "episode_cost_of_transport": energy / (self.rover_cfg.mass * sim.gravity
