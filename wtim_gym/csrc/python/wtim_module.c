@@ -526,8 +526,27 @@ static int get_params(PyObject* buf, PyObject* idx, npy_intp n, size_t size, Par
     p->base = p->view.buf;
   }
   if (idx != Py_None) {
-    /* safe conversion to int64 first (rejects floats), range check, then to C int */
-    PyArrayObject* a64 = (PyArrayObject*)PyArray_FROMANY(idx, NPY_INT64, 1, 1, NPY_ARRAY_CARRAY_RO);
+    /* the index as given, whose dtype must be an integer one (a list of floats such as
+     * [1.9, 0.5] would be cast to int64, truncated, by a conversion that names the dtype: it
+     * is refused as a float array is), then safely to int64, range check, then to C int */
+    PyArrayObject* raw = (PyArrayObject*)PyArray_FromAny(idx, NULL, 1, 1, NPY_ARRAY_CARRAY_RO,
+                                                         NULL);
+    if (!raw || !(PyArray_ISINTEGER(raw) || PyArray_SIZE(raw) == 0)) {
+      if (raw) {
+        PyErr_Format(PyExc_ValueError,
+                     "%s index must be an integer array of shape (N,), got dtype %s (indices "
+                     "are not rounded or truncated)",
+                     what, PyArray_DESCR(raw)->typeobj->tp_name);
+        Py_DECREF(raw);
+      } else {
+        PyErr_Clear();
+        PyErr_Format(PyExc_ValueError, "%s index must be an integer array of shape (N,)", what);
+      }
+      return -1;
+    }
+    PyArrayObject* a64 = (PyArrayObject*)PyArray_FROMANY(
+        (PyObject*)raw, NPY_INT64, 1, 1, NPY_ARRAY_CARRAY_RO | NPY_ARRAY_FORCECAST);
+    Py_DECREF(raw);
     if (!a64) {
       PyErr_Clear();
       PyErr_Format(PyExc_ValueError, "%s index must be an integer array of shape (N,)", what);
