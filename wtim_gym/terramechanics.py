@@ -304,11 +304,15 @@ class Soil:
         gamma: unit weight, density x g [N/m^3].
         Kr: Wong hump law, residual / maximum shear stress [-] (None: 1, no hump).
         Kw: Wong hump law, displacement at maximum shear stress [m] (required by
-            ``shear_law="wong"``).
+            ``shear_law="wong"``; under ``shear="anisotropic"`` only with ``side_walls``: the rim
+            then uses Krt, Kwt, Krl, Kwl, while the side walls' shear, eqs. 37-42, is isotropic
+            and uses Kr, Kw).
         n1: slip coefficient of the sinkage exponent [-].
         kc_reece, kphi_reece: Reece moduli k'c, k'phi [-] (required by ``pressure="reece"``).
         Kt, Kl: anisotropic tangential / lateral shear moduli [m] (None: K).
-        Krt, Kwt, Krl, Kwl: anisotropic hump-law parameters (None: Kr, Kw).
+        Krt, Kwt, Krl, Kwl: anisotropic hump-law parameters (None: Kr, Kw); a soil may give
+            only these (no Kr, Kw) for ``shear="anisotropic", shear_law="wong",
+            side_walls=False``.
         name: free text, not used by the model.
     """
 
@@ -357,7 +361,10 @@ class Soil:
         if self.Kt is not None or self.Kl is not None:
             checks.append(_opts_c(shear="anisotropic"))
         if any(getattr(self, k) is not None for k in ("Krt", "Kwt", "Krl", "Kwl")):
-            checks.append(_opts_c(shear="anisotropic", shear_law="wong"))
+            # the rim's anisotropic hump law needs only these; the isotropic Kr, Kw are the
+            # side walls' (their shear is isotropic), checked when options with side walls use
+            # the soil
+            checks.append(_opts_c(shear="anisotropic", shear_law="wong", side_walls=False))
         for oc in checks:
             try:
                 _wtim.soil_check(packed, oc)

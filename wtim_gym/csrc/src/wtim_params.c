@@ -103,9 +103,23 @@ wtimStatus wtim_soil_check(const wtimSoil* soil, const wtimOptions* opt, wtimErr
       CHECK(WTIM_ERR_SOIL, soil, kphi_r, 0.0, 0, 1e6, 0,
             " (Reece k'phi, required by pressure=reece)");
     }
-    if (law == WTIM_LAW_WONG) {
+    /* the isotropic hump law's Kr, Kw: the rim's shear under shear=isotropic, and the side
+     * walls' (eqs. 37-42: the in-plane shear of the face, isotropic) under either shear mode;
+     * under shear=anisotropic without side walls the rim uses only Krt, Kwt, Krl, Kwl */
+    const int side_walls = opt ? opt->side_walls : 1;
+    if (law == WTIM_LAW_WONG && !aniso) {
       CHECK(WTIM_ERR_SOIL, soil, Kr, 0.0, 1, 2.0, 0, " (required by shear_law=wong)");
       CHECK(WTIM_ERR_SOIL, soil, Kw, 0.0, 1, 10.0, 0, " m (required by shear_law=wong)");
+    }
+    if (law == WTIM_LAW_WONG && aniso && side_walls) {
+      CHECK(WTIM_ERR_SOIL, soil, Kr, 0.0, 1, 2.0, 0,
+            " (required by shear_law=wong with side_walls: the side walls' shear, eqs. 37-42, is "
+            "isotropic and uses Kr, Kw also under shear=anisotropic; give Kr, Kw or set "
+            "side_walls=False)");
+      CHECK(WTIM_ERR_SOIL, soil, Kw, 0.0, 1, 10.0, 0,
+            " m (required by shear_law=wong with side_walls: the side walls' shear, eqs. 37-42, "
+            "is isotropic and uses Kr, Kw also under shear=anisotropic; give Kr, Kw or set "
+            "side_walls=False)");
     }
     if (aniso && law == WTIM_LAW_JANOSI) {
       CHECK(WTIM_ERR_SOIL, soil, Kt, 0.0, 1, 10.0, 0, " m (required by shear=anisotropic)");
