@@ -703,13 +703,18 @@ def steady_state(
 
     Solves for the mid-plane sinkage at which Fz = load on level ground for slip ratio ``slip`` in
     (-1, 1) and slip angle ``slip_angle`` [rad] in (-pi/2, pi/2) (vx = 1 m/s,
-    vy = vx tan(slip_angle), wy from eq. 20). ``tol`` is the Fz tolerance [N]
-    (default 1e-6 * max(load, 1)). Raises ValueError if no sinkage carries the load.
+    vy = vx tan(slip_angle), wy from eq. 20). ``tol`` is the Fz tolerance [N], in
+    (0, 0.01 load] (default 1e-6 * max(load, 1), at most 0.01 load). The core checks the
+    arguments: a ValueError names ``load`` ((0, 1e8] N), ``slip`` ([-1, 1 - 1e-4 m / r]: closer
+    to 1 the wheel would spin faster than the state check's 1e4 rad/s at vx = 1 m/s),
+    ``slip_angle`` or ``tol``. Raises ValueError if no sinkage carries the load.
     """
     sc, wc, oc = _params(soil, wheel, options)
     ld = _as_float("steady_state", "load", load)
     if tol is None:
-        tol = 1e-6 * max(abs(ld), 1.0) if math.isfinite(ld) else 1e-6
+        tol = min(1e-6 * max(ld, 1.0), 1e-2 * ld) if math.isfinite(ld) and ld > 0 else 1e-6
+    else:
+        tol = _as_float("steady_state", "tol", tol)
     try:
         r = _wtim.steady_state(sc, wc, oc, ld, slip, slip_angle, tol)
     except ValueError as e:

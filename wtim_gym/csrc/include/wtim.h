@@ -218,7 +218,10 @@ wtimStatus wtim_state_from_world(const double R01[9], const double N0[3], const 
 
 /* Steady state (the paper's Section 4 procedure): the mid-plane sinkage at which Fz equals load
  * for a slip ratio s in (-1, 1) and slip angle beta in (-pi/2, pi/2) on level ground (vx = 1 m/s,
- * vy = vx tan beta; wy from s by eq. (20)).  Bracket + safeguarded secant; tol in N. */
+ * vy = vx tan beta; wy from s by eq. (20)).  Bracket + safeguarded secant; tol in N.
+ * Arguments (else WTIM_ERR_STATE with a message naming the argument and its range): load in
+ * (0, 1e8] N; slip in [-1, 1 - 1 / (1e4 r)] (the spin 1 / ((1 - s) r) at vx = 1 m/s within the
+ * state check's 1e4 rad/s); |slip_angle| < 1.5 rad; tol in (0, 0.01 load] N. */
 wtimStatus wtim_steady_state(const wtimSoil* soil, const wtimWheel* wheel,
                              const wtimOptions* opt, double load, double slip,
                              double slip_angle, double tol, wtimResult* out, wtimError* err);

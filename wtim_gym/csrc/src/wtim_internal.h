@@ -37,6 +37,8 @@ extern const double wtim__gauss_w[];
 
 /* Largest Simpson interval count per segment. */
 #define WTIM__SIMPSON_MAX 4096
+/* the bound on each component of a state's angular velocity w [rad/s] (wtim_state_check) */
+#define WTIM__MAX_SPIN 1e4
 
 /* A 1-D rule on [-1, 1]: node i at x(i), weight w(i); either a view of the Gauss table or
  * Simpson's rule, generated on the fly (no storage). */

@@ -221,11 +221,11 @@ wtimStatus wtim_state_check(const wtimState* state, wtimError* err) {
                         "state.v[%d] = %g is invalid: velocity must be finite and in [-1000, "
                         "1000] m/s",
                         i, state->v[i]);
-    if (!in_range(state->w[i], -1e4, 0, 1e4, 0))
+    if (!in_range(state->w[i], -WTIM__MAX_SPIN, 0, WTIM__MAX_SPIN, 0))
       return wtim__fail(err, WTIM_ERR_STATE,
                         "state.w[%d] = %g is invalid: angular velocity must be finite and in "
-                        "[-10000, 10000] rad/s",
-                        i, state->w[i]);
+                        "[%g, %g] rad/s",
+                        i, state->w[i], -WTIM__MAX_SPIN, WTIM__MAX_SPIN);
     if (!wtim__finite(state->normal[i]))
       return wtim__fail(err, WTIM_ERR_STATE, "state.normal[%d] = %g is invalid: must be finite", i,
                         state->normal[i]);

@@ -3,6 +3,9 @@
 
 #include "wtim_internal.h"
 
+/* the largest Fz tolerance, relative to the load */
+#define WTIM__MAX_REL_TOL 1e-2
+
 void wtim_state_steady(const wtimWheel* wheel, double sinkage, double speed, double slip,
                        double slip_angle, wtimState* st) {
   memset(st, 0, sizeof(*st));
@@ -39,14 +42,25 @@ wtimStatus wtim_steady_state(const wtimSoil* soil, const wtimWheel* wheel, const
   if (!(load > 0.0) || !wtim__finite(load) || load > 1e8)
     return wtim__fail(err, WTIM_ERR_STATE, "load = %g is invalid: must be finite and in (0, 1e8] N",
                       load);
-  if (!(slip >= -1.0 && slip < 1.0))
+  /* at vx = 1 m/s a slip s > 0 spins the wheel at 1 / ((1 - s) r), which the state check
+   * bounds by WTIM__MAX_SPIN: slips closer to 1 than 1 / (WTIM__MAX_SPIN r) have no valid
+   * state (reported here as the slip's range, not as the state's angular velocity) */
+  if (!(slip >= -1.0 && slip < 1.0) ||
+      (slip > 0.0 && !((1.0 / (1.0 - slip)) / wheel->r <= WTIM__MAX_SPIN)))
     return wtim__fail(err, WTIM_ERR_STATE,
-                      "slip = %g is invalid: must be in [-1, 1) (s = 1 has no forward speed)",
-                      slip);
+                      "slip = %.10g is invalid: must be in [-1, %.10g] for this wheel (at vx = "
+                      "1 m/s the spin 1 / ((1 - s) r) with r = %g m must stay <= %g rad/s; s = 1 "
+                      "has no forward speed)",
+                      slip, 1.0 - 1.0 / (WTIM__MAX_SPIN * wheel->r), wheel->r, WTIM__MAX_SPIN);
   if (!(fabs(slip_angle) < 1.5))
     return wtim__fail(err, WTIM_ERR_STATE,
                       "slip_angle = %g is invalid: must be finite and in (-1.5, 1.5) rad", slip_angle);
-  if (!(tol > 0.0) || !wtim__finite(tol)) tol = 1e-9 * load + 1e-12;
+  /* the Fz tolerance: a solve to within more than 1 % of the load carries another load */
+  if (!(tol > 0.0 && tol <= WTIM__MAX_REL_TOL * load))
+    return wtim__fail(err, WTIM_ERR_STATE,
+                      "tol = %g N is invalid: must be finite and in (0, %g] N (the Fz tolerance, "
+                      "at most %g x the load %g N)",
+                      tol, WTIM__MAX_REL_TOL * load, WTIM__MAX_REL_TOL, load);
 
   /* bracket the first crossing of Fz = load by doubling the sinkage from a small value */
   lo = 0.0;

@@ -604,8 +604,67 @@ static void threads(void) {
   printf("threads: %d threads x 3 x %d wheels (%d valid) compared with serial\n", NT, NB, n_ok);
 }
 
+/*------------------------- argument checks of the steady state and soils -----------------------*/
+/* tol and the slip edge are refused with a message naming them (issue 16, D7); a soil with only
+ * the anisotropic hump-law parameters is valid without side walls, and with them the message
+ * says why the isotropic Kw is needed (D6). */
+static void argument_checks(void) {
+  wtimSoil s;
+  wtimWheel w = {0.1, 0.1, 0.0, 0.0};
+  wtimOptions o;
+  wtimResult r;
+  wtimError e;
+  const double bad_tol[] = {NAN, -1.0, 0.0, INFINITY, 1e9, 0.6};
+  wtim_soil_default(&s);
+  s.phi = 0.5;
+  s.n = 1.0;
+  s.kc = 1e3;
+  s.kphi = 8e5;
+  s.gamma = 15e3;
+  s.K = 0.02;
+  wtim_options_default(&o);
+  CHECK(wtim_steady_state(&s, &w, &o, 50.0, 0.3, 0.0, 0.5, &r, &e) == WTIM_OK,
+        "steady state with tol = 1 %% of the load: %s", e.msg);
+  for (int i = 0; i < (int)(sizeof bad_tol / sizeof bad_tol[0]); ++i) {
+    e.msg[0] = 0;
+    wtimStatus st = wtim_steady_state(&s, &w, &o, 50.0, 0.3, 0.0, bad_tol[i], &r, &e);
+    CHECK(st == WTIM_ERR_STATE && strncmp(e.msg, "tol = ", 6) == 0 && strstr(e.msg, "(0, 0.5] N"),
+          "tol = %g: status %d, message '%s'", bad_tol[i], (int)st, e.msg);
+  }
+  /* r = 0.1 m: slips up to 1 - 1e-4 / 0.1 = 0.999 have a valid state */
+  CHECK(wtim_steady_state(&s, &w, &o, 50.0, 0.999, 0.0, 1e-6, &r, &e) == WTIM_OK,
+        "steady state at slip 0.999 (the edge): %s", e.msg);
+  {
+    const double bad_slip[] = {0.9999999, 0.9991, 1.0, 1.5, -1.5, NAN};
+    for (int i = 0; i < (int)(sizeof bad_slip / sizeof bad_slip[0]); ++i) {
+      e.msg[0] = 0;
+      wtimStatus st = wtim_steady_state(&s, &w, &o, 50.0, bad_slip[i], 0.0, 1e-6, &r, &e);
+      CHECK(st == WTIM_ERR_STATE && strncmp(e.msg, "slip = ", 7) == 0 &&
+                strstr(e.msg, "[-1, 0.999]"),
+            "slip = %.10g: status %d, message '%s'", bad_slip[i], (int)st, e.msg);
+    }
+  }
+  /* anisotropic Wong with only Krt, Kwt, Krl, Kwl (Kr = 1, Kw = 0: wtim_soil_default's) */
+  s.Krt = 0.8;
+  s.Kwt = 0.02;
+  s.Krl = 0.9;
+  s.Kwl = 0.03;
+  o.shear_mode = WTIM_SHEAR_ANISOTROPIC;
+  o.shear_law = WTIM_LAW_WONG;
+  o.side_walls = 0;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_OK, "anisotropic Wong soil without Kw, no side "
+        "walls: %s", e.msg);
+  o.side_walls = 1;
+  e.msg[0] = 0;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_ERR_SOIL && strncmp(e.msg, "soil.Kw = 0", 11) == 0 &&
+            strstr(e.msg, "side walls"),
+        "anisotropic Wong soil without Kw, side walls: message '%s'", e.msg);
+  printf("argument checks: tol, slip edge, anisotropic Wong soil\n");
+}
+
 int main(void) {
   nulls();
+  argument_checks();
   sweep();
   steady_sweep();
   batch();
