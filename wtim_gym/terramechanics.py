@@ -35,6 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _wtim
+from .validation import check_int, check_real
 
 __all__ = [
     "Soil",
@@ -141,23 +142,13 @@ def _reraise(exc: ValueError, prefix: str = "") -> ValueError:
 
 
 def _as_float(owner: str, name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{owner}.{name} must be a real number, got a bool ({value!r})")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a real number, got {value!r}") from None
+    """A real number (not a bool, not text) as a float; its range (NaN and inf included) is
+    the core's to check, whose messages give it."""
+    return check_real(value, f"{owner}.{name}", allow_inf=True, allow_nan=True)
 
 
 def _as_int(owner: str, name: str, value: Any) -> int:
-    if isinstance(value, bool) or isinstance(value, float | np.floating):
-        if isinstance(value, float | np.floating) and float(value).is_integer():
-            return int(value)
-        raise ValueError(f"{owner}.{name} must be an integer, got {value!r}")
-    try:
-        return int(value.__index__())
-    except (AttributeError, TypeError):
-        raise ValueError(f"{owner}.{name} must be an integer, got {value!r}") from None
+    return check_int(value, f"{owner}.{name}", integral_floats=True)
 
 
 def _choice(owner: str, name: str, value: Any, choices: dict[str, int]) -> int:

@@ -75,13 +75,16 @@ def _inside(v: float, lo: float, hi: float, lo_open: bool, hi_open: bool) -> boo
     return (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
 
 
-def _to_float(value: Any, strings: bool, allow_inf: bool) -> float | None:
+def _to_float(value: Any, strings: bool, allow_inf: bool, allow_nan: bool = False) -> float | None:
     """The float of a real number (or, if ``strings``, of numeric text); None if it is none."""
     if strings and isinstance(value, str):
         try:
             value = float(value.strip())
         except ValueError:
             return None
+    if allow_nan and not is_bool(value) and isinstance(value, numbers.Real) \
+            and math.isnan(float(value)):
+        return math.nan
     if not is_real(value, allow_inf):
         return None
     return float(value)
@@ -95,14 +98,17 @@ def _real_words(lo: float, hi: float, lo_open: bool, hi_open: bool, allow_inf: b
 
 def check_real(value: Any, key: str, lo: float = -math.inf, hi: float = math.inf,
                unit: str = "", *, lo_open: bool = False, hi_open: bool = False,
-               allow_none: bool = False, allow_inf: bool = False, strings: bool = False,
-               why: str = "") -> float | None:
+               allow_none: bool = False, allow_inf: bool = False, allow_nan: bool = False,
+               strings: bool = False, why: str = "") -> float | None:
     """``value`` as a float: a real number (not a bool) in the interval from ``lo`` to ``hi``
     (``lo_open``/``hi_open``: that bound excluded), finite unless ``allow_inf``; None passes if
-    ``allow_none``. Else a ValueError naming ``key``, the interval, ``unit`` and ``why``."""
+    ``allow_none``; NaN if ``allow_nan`` (for a caller whose own check reports it). Else a
+    ValueError naming ``key``, the interval, ``unit`` and ``why``."""
     if allow_none and value is None:
         return None
-    v = _to_float(value, strings, allow_inf)
+    v = _to_float(value, strings, allow_inf, allow_nan)
+    if v is not None and math.isnan(v):
+        return v
     if v is None or not _inside(v, lo, hi, lo_open, hi_open):
         raise invalid(key, value, _real_words(lo, hi, lo_open, hi_open, allow_inf)
                       + (" or None" if allow_none else ""), unit, why)
