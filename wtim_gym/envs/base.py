@@ -134,39 +134,59 @@ def _check_rover(value: Any) -> None:
 class RoverEnv(gym.Env):
     """Base class; see the task classes for the specification.
 
-    Common config keys (all tasks):
+    Common config keys (all tasks), with the type and range each accepts:
 
     ====================  ======================  ==============================================
-    key                   default                 meaning
+    key                   default                 type, range: meaning
     ====================  ======================  ==============================================
-    rover                 ``"husky"``             ``husky``, ``mer``, ``mer_inch`` or ``ugv8``
-                                                  (configs/rovers)
-    control               ``"speed"``             ``speed``: action → wheel speed commands (PI);
-                                                  ``torque``: action → wheel torque commands
-    control_rate          20.0                    agent decisions per simulated second [Hz]
-    physics_dt            None                    physics step [s] (frame skip 1/(rate·dt));
-                                                  None: the rover's (``configs/rovers``: 5 ms,
-                                                  MER 2.5 ms), stored resolved in ``config``;
-                                                  above 0.005 the soil coupling rings (warned)
-    gravity               9.80665                 [m/s²] (Mars 3.721, Moon 1.62)
+    rover                 ``"husky"``             text or path: a name of configs/rovers
+                                                  (``husky``, ``mer``, ``mer_inch``, ``ugv8``)
+                                                  or a rover YAML file
+    control               ``"speed"``             ``"speed"`` or ``"torque"``: action → wheel
+                                                  speed commands (PI) / wheel torque commands
+    control_rate          20.0                    real in [1, 100] [Hz]: agent decisions per
+                                                  simulated second
+    physics_dt            None                    None or real in [1e-4, 0.02] [s], at most
+                                                  1/control_rate: physics step (frame skip
+                                                  1/(rate·dt)); None: the rover's
+                                                  (``configs/rovers``: 5 ms, MER 2.5 ms), stored
+                                                  resolved in ``config``; above 0.005 the soil
+                                                  coupling rings (warned)
+    gravity               9.80665                 real in (0, 100) [m/s²] (Mars 3.721, Moon
+                                                  1.62)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
-    domain_randomization  False                   randomise the soils per episode
-    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative, factors in
-                                                  (0, 10]; phi additive, in [−0.5, 0.5] rad;
-                                                  φ clipped to [0.05, 1.3], n to 3 − n1)
-    reward                task-specific           reward weights, finite, |w| <= 1e6 (each
-                                                  term is in ``info``)
-    soil_options          {}                      ModelOptions keyword arguments for the core
-    slip_sinkage_length   1.0                     [wheel radii] travel over which the slip in
-                                                  Ding's n = n0 + n1|s| follows the kinematic
-                                                  slip (0: instantaneous; Simulation's doc)
-    render_width/height   320 / 240               rgb_array frame size [px], in [16, 4096]
+    domain_randomization  False                   bool (True or False, numpy's too; not text,
+                                                  0/1 or None): randomise the soils per episode
+    dr_ranges             DEFAULT_DR_RANGES       mapping of soil parameters (c, phi, kc, kphi,
+                                                  n, K) to [lo, hi] pairs of reals:
+                                                  multiplicative factors in (0, 10]; phi
+                                                  additive, in [−0.5, 0.5] rad (φ clipped to
+                                                  [0.05, 1.3], n to 3 − n1)
+    reward                task-specific           mapping of the task's weights to reals,
+                                                  |w| <= 1e6 (each term is in ``info``)
+    soil_options          {}                      mapping of ModelOptions fields (keyword
+                                                  arguments for the core; each field's type and
+                                                  range: ModelOptions'); every soil of the task
+                                                  must carry the parameters they need
+    slip_sinkage_length   1.0                     real in [0, 1000] [wheel radii]: travel over
+                                                  which the slip in Ding's n = n0 + n1|s|
+                                                  follows the kinematic slip (0:
+                                                  instantaneous; Simulation's doc)
+    render_width/height   320 / 240               integer in [16, 4096] [px]: rgb_array frame
+                                                  size
     ====================  ======================  ==============================================
 
-    Every value is checked at construction: a bad one raises :class:`ValueError` naming the
-    key and its valid range (the tasks' own keys too, in their docstrings). ``reset`` takes no
-    ``options`` (None or ``{}``; anything else is a ``ValueError``): the config holds for every
-    episode, and the seed draws what varies between episodes.
+    Every value is checked at construction (``gym.make``), before anything is built: a bad
+    one, of the wrong type or out of range, raises :class:`ValueError` naming the key and what
+    it accepts (the tasks' own keys too, in their docstrings; the checks are
+    :mod:`wtim_gym.validation`'s). A bool is never a number (``control_rate=True`` is refused,
+    not 1 Hz), and numbers must be finite. Soil keys take a :class:`Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file; the soils are loaded at construction (an
+    unknown name is a :class:`~wtim_gym.config.ConfigNotFoundError`, also a ``ValueError``,
+    listing the soils there are) and checked against ``soil_options``, and the ``memory``
+    mapping is built as a :class:`~wtim_gym.sim.terrain.SoilMemory` there too. ``reset``
+    takes no ``options`` (None or ``{}``; anything else is a ``ValueError``): the config holds
+    for every episode, and the seed draws what varies between episodes.
 
     :meth:`obs_index` names the slices of the observation vector.
 
@@ -178,7 +198,8 @@ class RoverEnv(gym.Env):
     surface), per motor ``motor_current`` [A], ``motor_torque`` [N m, wheel side],
     ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor side],
     ``is_success``, ``off_terrain`` (the base came within ``OFF_TERRAIN_MARGIN`` = 0.5 m of the
-    terrain's edge: the episode terminates, never a success), ``time`` [s] (the simulation
+    terrain's edge: the episode terminates, never a success), ``diverged`` (False, at reset
+    and on every step until the physics diverges: see below), ``time`` [s] (the simulation
     clock; it includes a task's settling before the first step: SinkageEscape's 1 s), and the
     episode
     totals so far ``episode_energy`` [J],
@@ -188,6 +209,16 @@ class RoverEnv(gym.Env):
     slides' cumulative mechanical work, positive part of force × speed) and ``slide_energy``
     [J] (their electrical energy, ``slide_work`` / the slides' ``efficiency``; part of
     ``energy``, which is the drive motors' and the slides' electrical energy).
+
+    **A diverged physics state** (the simulation raised
+    :class:`~wtim_gym.sim.simulation.SimulationError`, or the observation, the base position,
+    the energy or a reward term is not finite) ends the episode: ``terminated = True``,
+    ``info["diverged"] = True`` (the task counts it as its tip/fail outcome, never a
+    success), and a :class:`RuntimeWarning` names what diverged. Nothing non-finite reaches the
+    agent: the observation returned is the last finite one (the previous step's, or the
+    reset's), a non-finite reward term counts 0 (its ``info["reward_<term>"]`` too); the other
+    ``info`` readouts are the state as it is. Call ``reset`` to go on. A non-finite state at
+    ``reset`` raises ``SimulationError``.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

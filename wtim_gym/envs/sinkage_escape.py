@@ -82,7 +82,8 @@ class SinkageEscapeEnv(RoverEnv):
     * ``tip``: ``−w_tip`` when the rover tips over (roll or pitch beyond ``tip_angle``).
 
     **Termination**: success, tipped over, left the terrain (``info["off_terrain"]``), or the
-    physics diverged (reported as a tip). **Truncation**: ``max_episode_steps = 600`` (30 s at
+    physics diverged (``info["diverged"]``, with the tip penalty; :class:`RoverEnv`'s doc).
+    **Truncation**: ``max_episode_steps = 600`` (30 s at
     the default 20 Hz) in the registration (1200 while the slip controller crept out over the
     old belly friction in 22–28 s).
 
@@ -111,12 +112,21 @@ class SinkageEscapeEnv(RoverEnv):
     ``terrain_size`` ((12, 6) m), ``terrain_spacing`` (0.04 m), ``tip_angle`` (50°),
     ``settle_time`` (1.0 s, wheels braked, on the trap soil with n1 = 0; the start holes are
     restored afterwards, so the rover starts at its static sinkage in the designed geometry).
-    Valid ranges (else ``ValueError`` naming the key): ``terrain_size`` each in [2, 200] m,
-    ``terrain_spacing`` (0.005, 0.5] m and at most 4e6 samples, ``trap_length`` [0.5, 0.9 × the
-    terrain's length], ``exit_grade`` [0, trap_length / 2], ``trap_n1`` [0, 5] with n + trap_n1
-    <= 3, ``exit_margin`` [0, (terrain length − trap_length) / 2 − 0.5] m, ``start_sinkage``
-    and ``start_sinkage_jitter`` [0, 1] r, ``start_wall_deg`` (0, 90), ``tip_angle`` (0, 180],
-    ``settle_time`` [0, 60] s.
+    Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the key; a bool
+    is not a number): ``firm_soil``, ``trap_soil`` a :class:`~wtim_gym.terramechanics.Soil`, a
+    name of ``configs/soils`` or a path to a soil YAML file (loaded at construction; an unknown
+    name is a ``ConfigNotFoundError`` listing the names); ``terrain_size`` two reals, each in
+    [2, 200] m (length along x, width along y); ``terrain_spacing`` a real in (0.005, 0.5] m
+    and at most 4e6 samples; the other numbers reals: ``trap_length`` [0.5, 0.9 × the
+    terrain's length] m, ``exit_grade`` [0, trap_length / 2] m, ``trap_n1`` [0, 5] with n +
+    trap_n1 <= 3 (n the trap soil's), ``exit_margin`` [0, (terrain length − trap_length) / 2
+    − 0.5] m (a terrain too short for any margin names ``terrain_size`` and the length it
+    needs, trap_length + 2 (exit_margin + 0.5)), ``start_sinkage`` and ``start_sinkage_jitter``
+    [0, 1] r, ``start_wall_deg`` (0, 90), ``tip_angle`` (0, 180], ``settle_time`` [0, 60] s;
+    ``memory`` a mapping of :class:`~wtim_gym.sim.terrain.SoilMemory` fields (``dig_rate``,
+    ``dig_slip0``, ``max_dig``, ``spoil_length`` reals in SoilMemory's ranges, ``compaction`` a
+    bool); ``reward`` a mapping of ``w_progress``, ``w_energy``, ``w_success``, ``w_tip`` to
+    reals in [−1e6, 1e6].
 
     **Calibration** (``docs/environments.md``, commit 4cb087a, Husky, 20 Hz, seeds 0..23):
     full throttle spins the wheels (mean slip 1.0), the sinkage reaches 0.136 m and the rover

@@ -39,7 +39,8 @@ class SlopeTraversalEnv(RoverEnv):
     **Failure modes** (terminated, with the ``fail`` penalty): tipping over (tilt beyond
     ``tip_angle``); leaving the terrain (``"off_terrain"``: within 0.5 m of its edge); sliding
     back more than ``slide_limit`` m below the best progress; stuck —
-    less than ``stuck_progress`` m of progress over the last ``stuck_time`` s.
+    less than ``stuck_progress`` m of progress over the last ``stuck_time`` s; the physics
+    diverging (``info["diverged"]``, counted as ``"tipped"``; RoverEnv's doc).
 
     **Action, observation**: as :class:`~wtim_gym.envs.sinkage_escape.SinkageEscapeEnv`.
 
@@ -57,12 +58,19 @@ class SlopeTraversalEnv(RoverEnv):
     ``slide_limit`` (1.0 m), ``stuck_time`` (10 s), ``stuck_progress`` (0.1 m),
     ``terrain_size`` ((16, 8) m), ``terrain_spacing`` (0.05 m), ``memory`` (SoilMemory
     fields; ``compaction`` False: the calibration's, True keeps the multi-pass compaction
-    memory). Valid ranges (else ``ValueError`` naming the key): ``terrain_size`` each in
-    [2, 200] m, ``terrain_spacing`` (0.005, 0.5] m and at most 4e6 samples, ``slope_deg`` and
-    ``slope_range_deg`` (−60, 60), ``soil_n1`` [0, 5] with n + soil_n1 <= 3,
-    ``start_distance`` (0, terrain length − 2] m, ``goal_offset`` |·| <= terrain width − 2 m,
-    ``goal_radius`` (0, 10] m, ``tip_angle`` (0, 180], ``slide_limit`` (0, 100] m,
-    ``stuck_time`` (0, 1000] s, ``stuck_progress`` [0, 100] m.
+    memory). Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the
+    key; a bool is not a number): ``soil`` a :class:`~wtim_gym.terramechanics.Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file (loaded at construction; an unknown name is
+    a ``ConfigNotFoundError`` listing the names); ``terrain_size`` two reals, each in
+    [2, 200] m (length along x, width along y); ``terrain_spacing`` a real in (0.005, 0.5] m
+    and at most 4e6 samples; ``slope_deg`` None or a real in (−60, 60); ``slope_range_deg`` two
+    reals in (−60, 60), the first <= the second; ``soil_n1`` None or a real in [0, 5] with
+    n + soil_n1 <= 3; the other numbers reals: ``start_distance`` (0, terrain length − 2] m,
+    ``goal_offset`` |·| <= terrain width − 2 m, ``goal_radius`` (0, 10] m, ``tip_angle``
+    (0, 180], ``slide_limit`` (0, 100] m, ``stuck_time`` (0, 1000] s, ``stuck_progress``
+    [0, 100] m; ``memory`` a mapping of :class:`~wtim_gym.sim.terrain.SoilMemory` fields
+    (reals in SoilMemory's ranges, ``compaction`` a bool); ``reward`` a mapping of
+    ``w_progress``, ``w_energy``, ``w_success``, ``w_fail`` to reals in [−1e6, 1e6].
     """
 
     @classmethod

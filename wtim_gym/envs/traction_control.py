@@ -23,7 +23,8 @@ class TractionControlEnv(RoverEnv):
     ``control="torque"``), with the least slip and energy: the classic traction-control problem.
 
     **Success**: the base reaches the end of the course (``course_length`` m).
-    **Termination**: success, tipping over, or leaving the terrain (``info["off_terrain"]``).
+    **Termination**: success, tipping over, leaving the terrain (``info["off_terrain"]``), or
+    the physics diverging (``info["diverged"]``, with the tip penalty; RoverEnv's doc).
     **Truncation**: ``max_episode_steps = 1000``
     (50 s at the default 20 Hz; the course takes 40 s at the target speed).
 
@@ -42,10 +43,16 @@ class TractionControlEnv(RoverEnv):
     (0.6 m/s), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
     fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m, spoil_length 1;
     ``compaction`` False: the calibration's, True keeps the multi-pass compaction memory).
-    Valid ranges (else ``ValueError`` naming the key): ``soils`` one or more names of
-    ``configs/soils`` or ``Soil`` objects, ``strip_length`` [0.1, 1000] m, ``course_length``
-    (0, 1000] m, ``target_speed`` (0, 5] m/s, ``terrain_spacing`` (0.005, 0.5] m and at most 4e6
-    samples, ``tip_angle`` (0, 180].
+    Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the key, an
+    entry of ``soils`` as ``soils[i]``; a bool is not a number): ``soils`` a non-empty list (or
+    tuple) of :class:`~wtim_gym.terramechanics.Soil` objects, names of ``configs/soils`` or
+    paths to soil YAML files (loaded at construction; an unknown name is a
+    ``ConfigNotFoundError`` listing the names); reals: ``strip_length`` [0.1, 1000] m,
+    ``course_length`` (0, 1000] m, ``target_speed`` (0, 5] m/s, ``terrain_spacing``
+    (0.005, 0.5] m and at most 4e6 samples, ``tip_angle`` (0, 180]; ``memory`` a mapping of
+    :class:`~wtim_gym.sim.terrain.SoilMemory` fields (reals in SoilMemory's ranges,
+    ``compaction`` a bool); ``reward`` a mapping of ``w_speed``, ``w_slip``, ``w_energy``,
+    ``w_success``, ``w_tip`` to reals in [−1e6, 1e6].
     """
 
     @classmethod
