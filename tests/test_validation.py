@@ -212,6 +212,11 @@ def test_d3_every_key_refuses_an_object_at_make(env_id):
         _raises_naming(key, env_id, **{key: object()})
 
 
+@pytest.mark.parametrize("value", [5, ["a"], True])
+def test_d3_config_of_a_wrong_type(value):
+    _raises_naming("config", config=value)
+
+
 # ------------------------------------------------------------------------------------- D4
 @pytest.mark.parametrize("env_id, key", [(SE, "firm_soil"), (SE, "trap_soil"), (ST, "soil"),
                                          (SEI, "firm_soil")])

@@ -247,6 +247,9 @@ class RoverEnv(gym.Env):
         super().__init__()
         if isinstance(config, str | Path):
             config = load_env_config(config)
+        elif config is not None and not isinstance(config, Mapping):
+            raise invalid("config", config, "None, a mapping of config keys, a name of "
+                          "configs/envs or a path to an env YAML file")
         cfg = merge_config(self.default_config(), config)
         self.config = merge_config(cfg, kwargs)
         from wtim_gym.sim.rover_config import load_rover_config
