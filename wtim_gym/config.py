@@ -41,12 +41,15 @@ from typing import TYPE_CHECKING, Any
 
 import yaml
 
+from wtim_gym.validation import check_bool, check_int, check_real, check_text
+
 if TYPE_CHECKING:  # pragma: no cover - import only for type checkers
     from wtim_gym.terramechanics import ModelOptions, Soil, Wheel
 
 __all__ = [
     "CONFIG_ENV",
     "ConfigNotFoundError",
+    "DuplicateKeyError",
     "Experiment",
     "ExperimentCase",
     "config_dir",
@@ -153,14 +156,44 @@ def config_dir() -> Path:
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+class DuplicateKeyError(ValueError):
+    """A YAML mapping that gives one key twice (PyYAML would keep the last silently)."""
+
+
+class _UniqueKeyLoader(_SAFE_LOADER):  # type: ignore[misc, valid-type]
+    """The safe loader, refusing a mapping that repeats a key (``<<`` merges may override)."""
+
+    def construct_mapping(self, node, deep=False):  # noqa: ANN001 - PyYAML's signature
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[Any, int] = {}
+            for key_node, _ in node.value:
+                if key_node.tag == "tag:yaml.org,2002:merge":
+                    continue
+                key = self.construct_object(key_node, deep=True)
+                line = key_node.start_mark.line + 1
+                try:
+                    if key in seen:
+                        raise DuplicateKeyError(f"duplicate key {key!r} (lines {seen[key]} and "
+                                                f"{line}): each key may be given once")
+                    seen[key] = line
+                except TypeError:  # an unhashable key: PyYAML's own error follows
+                    continue
+        return super().construct_mapping(node, deep=deep)
+
+
 def load_yaml(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Read one YAML file whose top level is a mapping and return it as a ``dict``.
 
-    Raises :class:`ValueError` if the document is not a mapping (an empty file is one too).
+    Raises :class:`ValueError` if the document is not a mapping (an empty file is one too) and
+    :class:`DuplicateKeyError` (a ValueError) naming the key and the file if a mapping gives a
+    key twice.
     """
     p = Path(path)
     with p.open("r", encoding="utf-8") as fh:
-        data = yaml.load(fh, Loader=_SAFE_LOADER)
+        try:
+            data = yaml.load(fh, Loader=_UniqueKeyLoader)
+        except DuplicateKeyError as exc:
+            raise DuplicateKeyError(f"{p}: {exc}") from None
     if not isinstance(data, dict):
         raise ValueError(f"{p}: the top level must be a mapping, got {type(data).__name__}")
     return data
@@ -234,33 +267,15 @@ def _where(src: str, key: str) -> str:
 
 def _number(value: Any, key: str, src: str) -> float:
     """A finite float from a YAML scalar (numbers or numeric strings; not bools)."""
-    if isinstance(value, bool) or value is None:
-        raise ValueError(f"{_where(src, key)} must be a number, got {value!r}")
-    if isinstance(value, int | float):
-        out = float(value)
-    elif isinstance(value, str):
-        try:
-            out = float(value.strip())
-        except ValueError:
-            raise ValueError(f"{_where(src, key)} must be a number, got {value!r}") from None
-    else:
-        raise ValueError(f"{_where(src, key)} must be a number, got {type(value).__name__}")
-    if not math.isfinite(out):
-        raise ValueError(f"{_where(src, key)} must be finite, got {value!r}")
-    return out
+    return check_real(value, _where(src, key), strings=True)
 
 
 def _integer(value: Any, key: str, src: str) -> int:
-    x = _number(value, key, src)
-    if x != int(x):
-        raise ValueError(f"{_where(src, key)} must be an integer, got {value!r}")
-    return int(x)
+    return check_int(value, _where(src, key), strings=True, integral_floats=True)
 
 
 def _text(value: Any, key: str, src: str) -> str:
-    if not isinstance(value, str):
-        raise ValueError(f"{_where(src, key)} must be text, got {type(value).__name__}")
-    return value
+    return check_text(value, _where(src, key), nonempty=False)
 
 
 def _split_meta(data: Mapping[str, Any], src: str) -> tuple[dict[str, str], dict[str, Any]]:
@@ -458,9 +473,7 @@ def load_options(data: Mapping[str, Any] | None = None, *, src: str = "") -> Mod
         if key in _OPTION_STR:
             kwargs[key] = _text(value, key, src)
         elif key in _OPTION_BOOL:
-            if not isinstance(value, bool):
-                raise ValueError(f"{_where(src, key)} must be true or false, got {value!r}")
-            kwargs[key] = value
+            kwargs[key] = check_bool(value, _where(src, key))
         elif key in _OPTION_INT:
             kwargs[key] = _integer(value, key, src)
         elif key in _OPTION_FLOAT:

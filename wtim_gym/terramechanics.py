@@ -35,6 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _wtim
+from .validation import check_int, check_real
 
 __all__ = [
     "Soil",
@@ -141,23 +142,13 @@ def _reraise(exc: ValueError, prefix: str = "") -> ValueError:
 
 
 def _as_float(owner: str, name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{owner}.{name} must be a real number, got a bool ({value!r})")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{owner}.{name} must be a real number, got {value!r}") from None
+    """A real number (not a bool, not text) as a float; its range (NaN and inf included) is
+    the core's to check, whose messages give it."""
+    return check_real(value, f"{owner}.{name}", allow_inf=True, allow_nan=True)
 
 
 def _as_int(owner: str, name: str, value: Any) -> int:
-    if isinstance(value, bool) or isinstance(value, float | np.floating):
-        if isinstance(value, float | np.floating) and float(value).is_integer():
-            return int(value)
-        raise ValueError(f"{owner}.{name} must be an integer, got {value!r}")
-    try:
-        return int(value.__index__())
-    except (AttributeError, TypeError):
-        raise ValueError(f"{owner}.{name} must be an integer, got {value!r}") from None
+    return check_int(value, f"{owner}.{name}", integral_floats=True)
 
 
 def _choice(owner: str, name: str, value: Any, choices: dict[str, int]) -> int:
@@ -304,11 +295,15 @@ class Soil:
         gamma: unit weight, density x g [N/m^3].
         Kr: Wong hump law, residual / maximum shear stress [-] (None: 1, no hump).
         Kw: Wong hump law, displacement at maximum shear stress [m] (required by
-            ``shear_law="wong"``).
+            ``shear_law="wong"``; under ``shear="anisotropic"`` only with ``side_walls``: the rim
+            then uses Krt, Kwt, Krl, Kwl, while the side walls' shear, eqs. 37-42, is isotropic
+            and uses Kr, Kw).
         n1: slip coefficient of the sinkage exponent [-].
         kc_reece, kphi_reece: Reece moduli k'c, k'phi [-] (required by ``pressure="reece"``).
         Kt, Kl: anisotropic tangential / lateral shear moduli [m] (None: K).
-        Krt, Kwt, Krl, Kwl: anisotropic hump-law parameters (None: Kr, Kw).
+        Krt, Kwt, Krl, Kwl: anisotropic hump-law parameters (None: Kr, Kw); a soil may give
+            only these (no Kr, Kw) for ``shear="anisotropic", shear_law="wong",
+            side_walls=False``.
         name: free text, not used by the model.
     """
 
@@ -357,7 +352,10 @@ class Soil:
         if self.Kt is not None or self.Kl is not None:
             checks.append(_opts_c(shear="anisotropic"))
         if any(getattr(self, k) is not None for k in ("Krt", "Kwt", "Krl", "Kwl")):
-            checks.append(_opts_c(shear="anisotropic", shear_law="wong"))
+            # the rim's anisotropic hump law needs only these; the isotropic Kr, Kw are the
+            # side walls' (their shear is isotropic), checked when options with side walls use
+            # the soil
+            checks.append(_opts_c(shear="anisotropic", shear_law="wong", side_walls=False))
         for oc in checks:
             try:
                 _wtim.soil_check(packed, oc)
@@ -696,13 +694,18 @@ def steady_state(
 
     Solves for the mid-plane sinkage at which Fz = load on level ground for slip ratio ``slip`` in
     (-1, 1) and slip angle ``slip_angle`` [rad] in (-pi/2, pi/2) (vx = 1 m/s,
-    vy = vx tan(slip_angle), wy from eq. 20). ``tol`` is the Fz tolerance [N]
-    (default 1e-6 * max(load, 1)). Raises ValueError if no sinkage carries the load.
+    vy = vx tan(slip_angle), wy from eq. 20). ``tol`` is the Fz tolerance [N], in
+    (0, 0.01 load] (default 1e-6 * max(load, 1), at most 0.01 load). The core checks the
+    arguments: a ValueError names ``load`` ((0, 1e8] N), ``slip`` ([-1, 1 - 1e-4 m / r]: closer
+    to 1 the wheel would spin faster than the state check's 1e4 rad/s at vx = 1 m/s),
+    ``slip_angle`` or ``tol``. Raises ValueError if no sinkage carries the load.
     """
     sc, wc, oc = _params(soil, wheel, options)
     ld = _as_float("steady_state", "load", load)
     if tol is None:
-        tol = 1e-6 * max(abs(ld), 1.0) if math.isfinite(ld) else 1e-6
+        tol = min(1e-6 * max(ld, 1.0), 1e-2 * ld) if math.isfinite(ld) and ld > 0 else 1e-6
+    else:
+        tol = _as_float("steady_state", "tol", tol)
     try:
         r = _wtim.steady_state(sc, wc, oc, ld, slip, slip_angle, tol)
     except ValueError as e:

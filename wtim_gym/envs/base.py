@@ -16,6 +16,8 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -24,7 +26,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from wtim_gym.envs.config_checks import check_int, check_pair, check_real
+from wtim_gym.envs.config_checks import (
+    check_bool,
+    check_choice,
+    check_int,
+    check_mapping,
+    check_pair,
+    check_real,
+    config_value,
+)
 from wtim_gym.sim.bullet_client import BulletConnection
 from wtim_gym.sim.readout import (
     MOTOR_CURRENT,
@@ -35,8 +45,12 @@ from wtim_gym.sim.readout import (
 )
 from wtim_gym.sim.simulation import SimulationError, check_gravity, check_slip_sinkage_length
 from wtim_gym.terramechanics import ModelOptions, Soil
+from wtim_gym.validation import check_real as check_value
+from wtim_gym.validation import invalid
 
-__all__ = ["RoverEnv", "merge_config", "load_env_config"]
+__all__ = ["RoverEnv", "merge_config", "load_env_config", "resolve_soil"]
+
+_UNSET: Any = object()
 
 OBSERVATION_SETS = ("proprioceptive", "privileged")
 # the episode ends when the base comes this close to the terrain's edge [m]: beyond the grid the
@@ -88,53 +102,96 @@ def load_env_config(name_or_path: str | Path) -> dict[str, Any]:
     return data
 
 
-def _soil(value: Soil | str) -> Soil:
+def resolve_soil(value: Any, key: str) -> Soil:
+    """The :class:`Soil` of the config value at ``key``: a Soil, a name of ``configs/soils`` or
+    a path to a soil YAML file; anything else, an unknown name or a bad file is a ValueError
+    naming ``key`` (an unknown name: :class:`~wtim_gym.config.ConfigNotFoundError`, listing
+    the soils there are)."""
     if isinstance(value, Soil):
         return value
-    from wtim_gym.config import load_soil
+    from wtim_gym.config import ConfigNotFoundError, list_soils, load_soil
 
-    return load_soil(value)
+    if not (isinstance(value, str | os.PathLike) and os.fspath(value)):
+        raise invalid(key, value, "a Soil, a soil name of configs/soils (" + ", ".join(
+            list_soils()) + ") or a path to a soil YAML file")
+    try:
+        return load_soil(value)
+    except ConfigNotFoundError as e:
+        raise ConfigNotFoundError(f"{key}: {e}") from None
+    except ValueError as e:
+        raise ValueError(f"{key}: {e}") from None
+
+
+def _check_rover(value: Any) -> None:
+    """``rover`` must be a name of ``configs/rovers`` or a path to a rover YAML file (whether
+    one exists is :func:`~wtim_gym.sim.rover_config.load_rover_config`'s to say)."""
+    if not (isinstance(value, str | os.PathLike) and os.fspath(value)):
+        from wtim_gym.sim.rover_config import list_rovers
+
+        raise invalid("rover", value, "a rover name of configs/rovers (" + ", ".join(
+            list_rovers()) + ") or a path to a rover YAML file")
 
 
 class RoverEnv(gym.Env):
     """Base class; see the task classes for the specification.
 
-    Common config keys (all tasks):
+    Common config keys (all tasks), with the type and range each accepts:
 
     ====================  ======================  ==============================================
-    key                   default                 meaning
+    key                   default                 type, range: meaning
     ====================  ======================  ==============================================
-    rover                 ``"husky"``             ``husky``, ``mer``, ``mer_inch`` or ``ugv8``
-                                                  (configs/rovers)
-    control               ``"speed"``             ``speed``: action → wheel speed commands (PI);
-                                                  ``torque``: action → wheel torque commands
-    control_rate          20.0                    agent decisions per simulated second [Hz]
-    physics_dt            None                    physics step [s] (frame skip 1/(rate·dt));
-                                                  None: the rover's (``configs/rovers``: 5 ms,
-                                                  MER 2.5 ms), stored resolved in ``config``;
-                                                  above 0.005 the soil coupling rings (warned)
-    gravity               9.80665                 [m/s²] (Mars 3.721, Moon 1.62)
+    rover                 ``"husky"``             text or path: a name of configs/rovers
+                                                  (``husky``, ``mer``, ``mer_inch``, ``ugv8``)
+                                                  or a rover YAML file
+    control               ``"speed"``             ``"speed"`` or ``"torque"``: action → wheel
+                                                  speed commands (PI) / wheel torque commands
+    control_rate          20.0                    real in [1, 100] [Hz]: agent decisions per
+                                                  simulated second
+    physics_dt            None                    None or real in [1e-4, 0.02] [s], at most
+                                                  1/control_rate: physics step (frame skip
+                                                  1/(rate·dt)); None: the rover's
+                                                  (``configs/rovers``: 5 ms, MER 2.5 ms), stored
+                                                  resolved in ``config``; above 0.005 the soil
+                                                  coupling rings (warned)
+    gravity               9.80665                 real in (0, 100) [m/s²] (Mars 3.721, Moon
+                                                  1.62)
     observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
-    domain_randomization  False                   randomise the soils per episode
-    dr_ranges             DEFAULT_DR_RANGES       soil ranges (multiplicative, factors in
-                                                  (0, 10]; phi additive, in [−0.5, 0.5] rad;
-                                                  φ clipped to [0.05, 1.3], n to 3 − n1)
-    reward                task-specific           reward weights, finite, |w| <= 1e6 (each
-                                                  term is in ``info``)
-    soil_options          {}                      ModelOptions keyword arguments for the core
-    slip_sinkage_length   1.0                     [wheel radii] travel over which the slip in
-                                                  Ding's n = n0 + n1|s| follows the kinematic
-                                                  slip (0: instantaneous; Simulation's doc)
-    render_width/height   320 / 240               rgb_array frame size [px], in [16, 4096]
-    start_offset          (0, 0, 0)               added to the task's start pose (x [m], y [m],
-                                                  yaw [rad]), each in [−0.1, 0.1]: perturbation
-                                                  studies (docs/reproducibility.md)
+    domain_randomization  False                   bool (True or False, numpy's too; not text,
+                                                  0/1 or None): randomise the soils per episode
+    dr_ranges             DEFAULT_DR_RANGES       mapping of soil parameters (c, phi, kc, kphi,
+                                                  n, K) to [lo, hi] pairs of reals:
+                                                  multiplicative factors in (0, 10]; phi
+                                                  additive, in [−0.5, 0.5] rad (φ clipped to
+                                                  [0.05, 1.3], n to 3 − n1)
+    reward                task-specific           mapping of the task's weights to reals,
+                                                  |w| <= 1e6 (each term is in ``info``)
+    soil_options          {}                      mapping of ModelOptions fields (keyword
+                                                  arguments for the core; each field's type and
+                                                  range: ModelOptions'); every soil of the task
+                                                  must carry the parameters they need
+    slip_sinkage_length   1.0                     real in [0, 1000] [wheel radii]: travel over
+                                                  which the slip in Ding's n = n0 + n1|s|
+                                                  follows the kinematic slip (0:
+                                                  instantaneous; Simulation's doc)
+    render_width/height   320 / 240               integer in [16, 4096] [px]: rgb_array frame
+                                                  size
+    start_offset          (0, 0, 0)               a sequence of 3 reals, each in [−0.1, 0.1]:
+                                                  added to the task's start pose (x [m], y [m],
+                                                  yaw [rad]) for perturbation studies
+                                                  (docs/reproducibility.md)
     ====================  ======================  ==============================================
 
-    Every value is checked at construction: a bad one raises :class:`ValueError` naming the
-    key and its valid range (the tasks' own keys too, in their docstrings). ``reset`` takes no
-    ``options`` (None or ``{}``; anything else is a ``ValueError``): the config holds for every
-    episode, and the seed draws what varies between episodes.
+    Every value is checked at construction (``gym.make``), before anything is built: a bad
+    one, of the wrong type or out of range, raises :class:`ValueError` naming the key and what
+    it accepts (the tasks' own keys too, in their docstrings; the checks are
+    :mod:`wtim_gym.validation`'s). A bool is never a number (``control_rate=True`` is refused,
+    not 1 Hz), and numbers must be finite. Soil keys take a :class:`Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file; the soils are loaded at construction (an
+    unknown name is a :class:`~wtim_gym.config.ConfigNotFoundError`, also a ``ValueError``,
+    listing the soils there are) and checked against ``soil_options``, and the ``memory``
+    mapping is built as a :class:`~wtim_gym.sim.terrain.SoilMemory` there too. ``reset``
+    takes no ``options`` (None or ``{}``; anything else is a ``ValueError``): the config holds
+    for every episode, and the seed draws what varies between episodes.
 
     :meth:`obs_index` names the slices of the observation vector.
 
@@ -146,7 +203,8 @@ class RoverEnv(gym.Env):
     surface), per motor ``motor_current`` [A], ``motor_torque`` [N m, wheel side],
     ``motor_voltage`` [V], ``motor_power`` [W, V·I], ``motor_speed`` [rad/s, motor side],
     ``is_success``, ``off_terrain`` (the base came within ``OFF_TERRAIN_MARGIN`` = 0.5 m of the
-    terrain's edge: the episode terminates, never a success), ``time`` [s] (the simulation
+    terrain's edge: the episode terminates, never a success), ``diverged`` (False, at reset
+    and on every step until the physics diverges: see below), ``time`` [s] (the simulation
     clock; it includes a task's settling before the first step: SinkageEscape's 1 s), and the
     episode
     totals so far ``episode_energy`` [J],
@@ -156,6 +214,16 @@ class RoverEnv(gym.Env):
     slides' cumulative mechanical work, positive part of force × speed) and ``slide_energy``
     [J] (their electrical energy, ``slide_work`` / the slides' ``efficiency``; part of
     ``energy``, which is the drive motors' and the slides' electrical energy).
+
+    **A diverged physics state** (the simulation raised
+    :class:`~wtim_gym.sim.simulation.SimulationError`, or the observation, the base position,
+    the energy or a reward term is not finite) ends the episode: ``terminated = True``,
+    ``info["diverged"] = True`` (the task counts it as its tip/fail outcome, never a
+    success), and a :class:`RuntimeWarning` names what diverged. Nothing non-finite reaches the
+    agent: the observation returned is the last finite one (the previous step's, or the
+    reset's), a non-finite reward term counts 0 (its ``info["reward_<term>"]`` too); the other
+    ``info`` readouts are the state as it is. Call ``reset`` to go on. A non-finite state at
+    ``reset`` raises ``SimulationError``.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
@@ -185,10 +253,14 @@ class RoverEnv(gym.Env):
         super().__init__()
         if isinstance(config, str | Path):
             config = load_env_config(config)
+        elif config is not None and not isinstance(config, Mapping):
+            raise invalid("config", config, "None, a mapping of config keys, a name of "
+                          "configs/envs or a path to an env YAML file")
         cfg = merge_config(self.default_config(), config)
         self.config = merge_config(cfg, kwargs)
         from wtim_gym.sim.rover_config import load_rover_config
 
+        _check_rover(self.config["rover"])
         self.rover_cfg = load_rover_config(self.config["rover"])
         if self.config["physics_dt"] is None:
             self.config["physics_dt"] = self.rover_cfg.physics_dt
@@ -200,7 +272,6 @@ class RoverEnv(gym.Env):
         self.metadata = {**self.metadata, "render_fps": int(round(self.config["control_rate"]))}
         self.frame_skip = max(1, int(round(1.0 / (self.config["control_rate"]
                                                   * self.config["physics_dt"]))))
-        self.options = ModelOptions(**self.config["soil_options"])
         n_drive = len(self.rover_cfg.driven_wheels)
         n_steer = len(self.rover_cfg.steerable_wheels)
         slides = self.rover_cfg.slides
@@ -231,20 +302,22 @@ class RoverEnv(gym.Env):
         self._current_max = np.asarray(bank.I_max, dtype=float)
 
     def _validate_config(self) -> None:
+        """Check every common key's type and range (a ValueError naming the key and what it
+        accepts); build :attr:`options` from ``soil_options``. The tasks extend this with their
+        own keys and resolve their soils (:meth:`_resolve_soil`)."""
         c = self.config
-        if c["control"] not in CONTROL_MODES:
-            raise ValueError(f"control = {c['control']!r}: must be one of {CONTROL_MODES}")
-        if c["observation"] not in OBSERVATION_SETS:
-            raise ValueError(f"observation = {c['observation']!r}: must be one of "
-                             f"{OBSERVATION_SETS}")
-        if not (isinstance(c["control_rate"], int | float) and 1.0 <= c["control_rate"] <= 100.0):
-            raise ValueError(f"control_rate = {c['control_rate']!r} Hz: must be in [1, 100]")
-        if not (isinstance(c["physics_dt"], int | float) and 1e-4 <= c["physics_dt"] <= 0.02):
-            raise ValueError(f"physics_dt = {c['physics_dt']!r} s: must be in [1e-4, 0.02]")
+        self._soils: dict[str, Soil] = {}
+        check_choice(c, "control", CONTROL_MODES)
+        check_choice(c, "observation", OBSERVATION_SETS)
+        check_real(c, "control_rate", 1.0, 100.0, "Hz")
+        check_real(c, "physics_dt", 1e-4, 0.02, "s", why=" (None: the rover's)")
         check_slip_sinkage_length(c["slip_sinkage_length"])
         check_gravity(c["gravity"])
         if c["physics_dt"] * c["control_rate"] > 1.0:
-            raise ValueError("physics_dt must not exceed the control period 1/control_rate")
+            raise ValueError(f"physics_dt = {c['physics_dt']!r} s is invalid: must not exceed "
+                             f"the control period 1/control_rate = {1.0 / c['control_rate']:g} s")
+        check_bool(c, "domain_randomization")
+        check_mapping(c, "dr_ranges", "of soil parameter names to (lo, hi) ranges")
         for k in c["dr_ranges"]:
             if k not in DEFAULT_DR_RANGES:
                 raise ValueError(f"dr_ranges.{k}: unknown soil parameter; valid: "
@@ -253,17 +326,60 @@ class RoverEnv(gym.Env):
                 check_pair(c, "dr_ranges.phi", -0.5, 0.5, "rad")
             else:  # factors on the soil's value
                 check_pair(c, f"dr_ranges.{k}", 0.0, 10.0, lo_open=True)
+        check_mapping(c, "reward", "of reward weight names to numbers")
         for k in c["reward"]:
             check_real(c, f"reward.{k}", -1e6, 1e6)
+        self.options = self._model_options()
         check_int(c, "render_width", 16, 4096, "px")
         check_int(c, "render_height", 16, 4096, "px")
         offset = c["start_offset"]
         if not (isinstance(offset, list | tuple) and len(offset) == 3):
-            raise ValueError(f"start_offset = {offset!r} is invalid: must be (x [m], y [m], "
-                             "yaw [rad]), each a real number in [-0.1, 0.1]")
-        for i, part in enumerate(("x", "y", "yaw")):
-            check_real({"start_offset": {part: offset[i]}}, f"start_offset.{part}", -0.1, 0.1,
-                       "rad" if part == "yaw" else "m")
+            raise invalid("start_offset", offset, "(x [m], y [m], yaw [rad]), each a real "
+                          "number in [-0.1, 0.1]")
+        for part, value in zip(("x", "y", "yaw"), offset, strict=True):
+            check_value(value, f"start_offset.{part}", -0.1, 0.1, "rad" if part == "yaw" else "m")
+
+    def _model_options(self) -> ModelOptions:
+        """``soil_options`` as :class:`ModelOptions` (errors naming ``soil_options``)."""
+        opts = check_mapping(self.config, "soil_options", "of ModelOptions fields")
+        fields = [f.name for f in dataclasses.fields(ModelOptions) if f.init]
+        for k in opts:
+            if k not in fields:
+                raise ValueError(f"soil_options.{k}: unknown ModelOptions field; valid: "
+                                 f"{', '.join(fields)}")
+        try:
+            return ModelOptions(**opts)
+        except ValueError as e:
+            raise ValueError(f"soil_options: {e}") from None
+
+    def _resolve_soil(self, key: str, value: Any = _UNSET) -> Soil:
+        """The soil of the config key ``key`` (``value``: given instead of looked up, for an
+        entry of a list such as ``soils[1]``), loaded once at construction and checked against
+        ``soil_options``; kept in ``self._soils[key]`` for the episodes' terrains."""
+        soil = resolve_soil(config_value(self.config, key) if value is _UNSET else value, key)
+        try:
+            soil.check(self.options)
+        except ValueError as e:
+            raise ValueError(f"{key} ({soil.name or 'a Soil'}) does not fit soil_options: "
+                             f"{e}") from None
+        self._soils[key] = soil
+        return soil
+
+    def _check_memory(self) -> None:
+        """``memory`` must be a mapping of :class:`~wtim_gym.sim.terrain.SoilMemory` fields
+        whose values SoilMemory accepts."""
+        from wtim_gym.sim.terrain import SoilMemory
+
+        fields = {f.name for f in dataclasses.fields(SoilMemory)}
+        mem = check_mapping(self.config, "memory", "of SoilMemory fields")
+        for k in mem:
+            if k not in fields:
+                raise ValueError(f"memory.{k}: unknown SoilMemory field; valid: "
+                                 f"{', '.join(sorted(fields))}")
+        try:
+            SoilMemory(**mem)
+        except ValueError as e:
+            raise ValueError(f"memory: {e}") from None
 
     def _check_slip_sinkage(self, n1_key: str, soil_key: str) -> None:
         """Ding's n = n0 + n1 |s| of the soil at ``soil_key`` with the n1 at ``n1_key`` (None:
@@ -272,7 +388,7 @@ class RoverEnv(gym.Env):
         n1 = c[n1_key]
         if n1 is None:
             return
-        n0 = _soil(c[soil_key]).n
+        n0 = self._soils[soil_key].n
         if n0 + n1 > MAX_SINKAGE_EXPONENT:
             raise ValueError(f"{n1_key} = {n1!r} is invalid for {soil_key} {c[soil_key]!r} "
                              f"(n = {n0:g}): n + {n1_key} must be <= {MAX_SINKAGE_EXPONENT:g}, "
@@ -347,8 +463,15 @@ class RoverEnv(gym.Env):
         self._last_goal_dist = self._start_goal_dist
         self._energy_prev = 0.0
         self._off_terrain = False
+        self._diverged = False
         with self.sim.cached_readout():
-            return self._observation(), self._info({}, False)
+            obs = self._observation()
+            if not math.isfinite(obs.sum()):
+                bad = self._nonfinite_parts(obs, 0.0, 0.0)
+                raise SimulationError(f"non-finite {', '.join(bad)} at reset: the episode's "
+                                      "start state diverged (settling on this soil)")
+            self._last_obs = obs.copy()
+            return obs, self._info({}, False)
 
     def step(self, action):
         if self.sim is None:
@@ -362,37 +485,74 @@ class RoverEnv(gym.Env):
         a = np.array([-1.0 if v < -1.0 else (1.0 if v > 1.0 else v) for v in vals])
         self._apply_action(a)
         sim = self.sim
-        diverged, snap = False, None
+        snap, error = None, None
         try:
             snap = sim.step_and_snapshot(self.frame_skip)
-        except SimulationError:
-            diverged = True
+        except SimulationError as exc:
+            error = exc
         self._steps += 1
         with sim.cached_readout(snap):
-            return self._finish_step(a, diverged)
+            return self._finish_step(a, error)
 
-    def _finish_step(self, a: np.ndarray, diverged: bool):
+    def _finish_step(self, a: np.ndarray, error: SimulationError | None):
         sim = self.sim
         pos = sim.snapshot().position
         goal_dist = math.hypot(self.goal[0] - pos[0], self.goal[1] - pos[1])
         energies = sim.power.propulsion_energies()
         energy = energies[0]
-        off = not sim.terrain.contains(pos[0], pos[1], OFF_TERRAIN_MARGIN)
+        self._prev_action[...] = a
+        obs = self._observation()
+        # a non-finite state (NaN or inf anywhere the observation or reward reads it) is the
+        # physics diverging, like a SimulationError: reported, never handed to the agent
+        bad = ([] if math.isfinite(obs.sum() + goal_dist + energy)
+               else self._nonfinite_parts(obs, goal_dist, energy))
+        diverged = error is not None or bool(bad)
+        off = math.isfinite(pos[0] + pos[1]) and not sim.terrain.contains(pos[0], pos[1],
+                                                                           OFF_TERRAIN_MARGIN)
         self._off_terrain = off
         step = {"goal_dist": goal_dist, "progress": self._last_goal_dist - goal_dist,
                 "energy": energy - self._energy_prev, "diverged": diverged, "off_terrain": off}
         terms, terminated = self._reward(a, step)
+        reward = float(sum(terms.values()))
+        if not math.isfinite(reward):  # a term the observation does not show (e.g. the slip)
+            bad += [f"reward_{k}" for k, v in terms.items() if not math.isfinite(v)]
+            terms = {k: (v if math.isfinite(v) else 0.0) for k, v in terms.items()}
+            reward = float(sum(terms.values()))
+            diverged = True
         if diverged or off:
             terminated = True
         self._last_goal_dist = goal_dist
         self._energy_prev = energy
-        self._prev_action[...] = a
-        reward = float(sum(terms.values()))
-        obs = self._observation()
+        self._diverged = diverged
+        if diverged:
+            obs = self._last_obs.copy()
+            self._warn_diverged(error, bad)
+        else:
+            self._last_obs = obs.copy()
         info = self._info(terms, bool(terminated), energies)
         if self.render_mode == "human":
             self.render()
         return obs, reward, bool(terminated), False, info
+
+    def _nonfinite_parts(self, obs: np.ndarray, goal_dist: float, energy: float) -> list[str]:
+        """Names of what is not finite: observation entries (:meth:`obs_index`'s keys), the
+        base position, the energy meter."""
+        bad = [f"observation {k!r}" for k, sl in self._obs_slices.items()
+               if not np.isfinite(obs[sl]).all()]
+        if not math.isfinite(goal_dist):
+            bad.append("position")
+        if not math.isfinite(energy):
+            bad.append("energy")
+        return bad
+
+    def _warn_diverged(self, error: SimulationError | None, bad: list[str]) -> None:
+        name = self.spec.id if getattr(self, "spec", None) is not None else type(self).__name__
+        what = (f"the simulation raised SimulationError ({error})" if error is not None
+                else f"non-finite {', '.join(bad)}")
+        warnings.warn(f"{name}: the physics diverged at step {self._steps} (t = "
+                      f"{self.sim.time:.4g} s): {what}; the episode ends (terminated, "
+                      "info['diverged'] = True), the observation returned is the last finite "
+                      "one and non-finite reward terms count 0", RuntimeWarning, stacklevel=4)
 
     def _apply_action(self, a: np.ndarray) -> None:
         drive = a[: self.n_drive]
@@ -463,8 +623,6 @@ class RoverEnv(gym.Env):
             obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
                                 math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
         self._extra_observation(obs)
-        if not math.isfinite(obs.sum()):  # (nan_to_num changes nothing in a finite vector)
-            obs = np.nan_to_num(obs, nan=0.0, posinf=1e6, neginf=-1e6)
         return obs
 
     def _extra_observation(self, obs: np.ndarray) -> None:
@@ -503,6 +661,7 @@ class RoverEnv(gym.Env):
             "motor_speed": ms[:, MOTOR_OMEGA],
             "is_success": bool(getattr(self, "_success", False)),
             "off_terrain": bool(getattr(self, "_off_terrain", False)),
+            "diverged": bool(getattr(self, "_diverged", False)),
             "episode_energy": energy,
             "episode_energy_per_metre": energy / made_good if moved else math.inf,
             "episode_cost_of_transport": energy / (self.rover_cfg.mass * sim.gravity

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv, _soil
+from wtim_gym.envs.base import RoverEnv
 from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
@@ -39,7 +39,8 @@ class SlopeTraversalEnv(RoverEnv):
     **Failure modes** (terminated, with the ``fail`` penalty): tipping over (tilt beyond
     ``tip_angle``); leaving the terrain (``"off_terrain"``: within 0.5 m of its edge); sliding
     back more than ``slide_limit`` m below the best progress; stuck —
-    less than ``stuck_progress`` m of progress over the last ``stuck_time`` s.
+    less than ``stuck_progress`` m of progress over the last ``stuck_time`` s; the physics
+    diverging (``info["diverged"]``, counted as ``"tipped"``; RoverEnv's doc).
 
     **Action, observation**: as :class:`~wtim_gym.envs.sinkage_escape.SinkageEscapeEnv`.
 
@@ -57,12 +58,19 @@ class SlopeTraversalEnv(RoverEnv):
     ``slide_limit`` (1.0 m), ``stuck_time`` (10 s), ``stuck_progress`` (0.1 m),
     ``terrain_size`` ((16, 8) m), ``terrain_spacing`` (0.05 m), ``memory`` (SoilMemory
     fields; ``compaction`` False: the calibration's, True keeps the multi-pass compaction
-    memory). Valid ranges (else ``ValueError`` naming the key): ``terrain_size`` each in
-    [2, 200] m, ``terrain_spacing`` (0.005, 0.5] m and at most 4e6 samples, ``slope_deg`` and
-    ``slope_range_deg`` (−60, 60), ``soil_n1`` [0, 5] with n + soil_n1 <= 3,
-    ``start_distance`` (0, terrain length − 2] m, ``goal_offset`` |·| <= terrain width − 2 m,
-    ``goal_radius`` (0, 10] m, ``tip_angle`` (0, 180], ``slide_limit`` (0, 100] m,
-    ``stuck_time`` (0, 1000] s, ``stuck_progress`` [0, 100] m.
+    memory). Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the
+    key; a bool is not a number): ``soil`` a :class:`~wtim_gym.terramechanics.Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file (loaded at construction; an unknown name is
+    a ``ConfigNotFoundError`` listing the names); ``terrain_size`` two reals, each in
+    [2, 200] m (length along x, width along y); ``terrain_spacing`` a real in (0.005, 0.5] m
+    and at most 4e6 samples; ``slope_deg`` None or a real in (−60, 60); ``slope_range_deg`` two
+    reals in (−60, 60), the first <= the second; ``soil_n1`` None or a real in [0, 5] with
+    n + soil_n1 <= 3; the other numbers reals: ``start_distance`` (0, terrain length − 2] m,
+    ``goal_offset`` |·| <= terrain width − 2 m, ``goal_radius`` (0, 10] m, ``tip_angle``
+    (0, 180], ``slide_limit`` (0, 100] m, ``stuck_time`` (0, 1000] s, ``stuck_progress``
+    [0, 100] m; ``memory`` a mapping of :class:`~wtim_gym.sim.terrain.SoilMemory` fields
+    (reals in SoilMemory's ranges, ``compaction`` a bool); ``reward`` a mapping of
+    ``w_progress``, ``w_energy``, ``w_success``, ``w_fail`` to reals in [−1e6, 1e6].
     """
 
     @classmethod
@@ -91,6 +99,7 @@ class SlopeTraversalEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
+        self._resolve_soil("soil")
         sx, sy = check_terrain_size(c)
         check_real(c, "slope_deg", -60.0, 60.0, "deg", lo_open=True, hi_open=True,
                    allow_none=True)
@@ -98,14 +107,17 @@ class SlopeTraversalEnv(RoverEnv):
         check_real(c, "soil_n1", 0.0, 5.0, allow_none=True)
         self._check_slip_sinkage("soil_n1", "soil")
         check_real(c, "start_distance", 0.0, sx - 2.0, "m", lo_open=True,
-                   why=" (the goal at least 0.5 m inside the terrain)")
+                   why=f" (the goal at least 0.5 m inside the terrain, terrain_size[0] = "
+                       f"{sx:g} m)")
         check_real(c, "goal_offset", -(sy - 2.0), sy - 2.0, "m",
-                   why=" (start and goal at least 1 m inside the terrain's sides)")
+                   why=f" (start and goal at least 1 m inside the terrain's sides, "
+                       f"terrain_size[1] = {sy:g} m)")
         check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
         check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
         check_real(c, "stuck_progress", 0.0, 100.0, "m")
+        self._check_memory()
 
     def _make_terrain(self) -> Terrain:
         from wtim_gym.sim.terrain import SoilMemory
@@ -116,7 +128,7 @@ class SlopeTraversalEnv(RoverEnv):
             self.slope = math.radians(self.np_random.uniform(lo, hi))
         else:
             self.slope = math.radians(float(c["slope_deg"]))
-        soil = _soil(c["soil"])
+        soil = self._soils["soil"]
         if c.get("soil_n1") is not None:
             soil = dataclasses.replace(soil, n1=float(c["soil_n1"]))
         (soil,) = self._randomised_soils([soil])
