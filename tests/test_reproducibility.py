@@ -156,6 +156,9 @@ def test_episodes_are_bit_identical_under_every_forced_dispatch_path():
         assert out == first, f"{name} differs from the default path:\n{out}\n{first}"
 
 
+@pytest.mark.symmetric_start("the yaw offset's rover rings sideways while it settles: "
+                              "test_sim_settling.test_a_rigid_rover_at_rest_off_the_x_axis_"
+                              "does_not_ring; the others compare the exact offsets")
 def test_start_offset_moves_the_start_pose_by_exactly_that_much():
     """``start_offset`` (x, y, yaw) is added to the task's start pose before the rover is
     placed; the default leaves it as it was, and a bad value names the key."""

@@ -152,6 +152,9 @@ def test_skid_steer_turns_toward_the_slower_side(rover, dt, min_efficiency):
     assert yaw["left"] == pytest.approx(-yaw["right"], rel=0.15)
 
 
+@pytest.mark.symmetric_start("it starts from 0.5 s at rest, where a rigid rover off the x axis "
+                              "rings sideways: test_sim_settling."
+                              "test_a_rigid_rover_at_rest_off_the_x_axis_does_not_ring")
 @pytest.mark.parametrize("rover", ["husky", "ugv8"])
 def test_full_throttle_spin_up_rides_the_current_limit_at_any_step(rover):
     """A full speed command from rest saturates the motors at the current limit; the implicit

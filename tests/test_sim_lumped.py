@@ -59,8 +59,12 @@ def test_mer_keeps_per_wheel_forces():
     sim.close()
 
 
-@pytest.mark.parametrize("rover, drop, steps", [("husky", 0.0, 120), ("ugv8", 0.0, 120),
-                                                ("husky", 0.2, 0)])
+@pytest.mark.parametrize("rover, drop, steps", [
+    ("husky", 0.0, 120), ("ugv8", 0.0, 120),
+    # from rest, off the x axis, the rover rings sideways and amplifies the two paths' round-off
+    # (4e-16) past 1e-12 within the 5 compared steps: test_sim_settling.
+    # test_a_rigid_rover_at_rest_off_the_x_axis_does_not_ring
+    pytest.param("husky", 0.2, 0, marks=pytest.mark.symmetric_start("at rest: the ring"))])
 def test_lumped_step_equals_per_wheel_step(rover, drop, steps):
     n = 4 if rover == "husky" else 8
     cmd = np.linspace(1.0, 5.0, n)  # a skid-steer turn: lateral, yaw and roll moments

@@ -38,6 +38,10 @@ from wtim_gym.terramechanics import steady_state
 MER_200 = ("MER at dt = 1/200: sinkage within 0.3 %, but a residual yaw ring (Fz 1.7 % per step, "
            "slip -0.1, 2e-3 rad/s) remains at rest")
 
+SYMMETRIC = ("a rigid rover started at yaw exactly 0 has no lateral motion to ring with; from any "
+             "other heading it rings sideways at rest: "
+             "test_a_rigid_rover_at_rest_off_the_x_axis_does_not_ring")
+
 CASES = [
     pytest.param("husky", "wong_lete_sand", 1 / 400, id="husky-lete-400"),
     pytest.param("husky", "wong_lete_sand", 1 / 200, id="husky-lete-200"),
@@ -102,6 +106,7 @@ def _case(param):
 CASES = [_case(c) for c in CASES]
 
 
+@pytest.mark.symmetric_start(SYMMETRIC)
 @pytest.mark.parametrize("rover,soil,dt,gravity", CASES)
 def test_settles_without_bouncing(dropped, rover, soil, dt, gravity):
     sim, z, fz = dropped(rover, soil, dt, gravity)
@@ -126,6 +131,7 @@ def test_settles_without_bouncing(dropped, rover, soil, dt, gravity):
     assert np.linalg.norm(lin) < 2e-3 and np.linalg.norm(ang) < 1e-2
 
 
+@pytest.mark.symmetric_start(SYMMETRIC)
 @pytest.mark.parametrize("rover,soil,dt,gravity", CASES)
 def test_static_sinkage_matches_steady_state(dropped, rover, soil, dt, gravity):
     sim, _, _ = dropped(rover, soil, dt, gravity)
@@ -141,3 +147,39 @@ def test_static_sinkage_matches_steady_state(dropped, rover, soil, dt, gravity):
     assert np.all(np.abs(err) <= 0.05), f"sinkage errors {np.round(err * 100, 2)} %"
     # the wheels are at rest: a static load, not a rolling or spinning one
     assert np.all(np.abs(r.slip) < 0.05), f"slips {r.slip}"
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: the rigid chassis' implicit steps do not "
+                   "cover the rim's lateral shear at standstill (docs/reproducibility.md)")
+@pytest.mark.parametrize("rover, dt", [("husky", 1 / 200), ("husky", 1 / 400), ("ugv8", 1 / 200)])
+def test_a_rigid_rover_at_rest_off_the_x_axis_does_not_ring(rover, dt):
+    """Dropped as above but started 1e-12 rad off the x axis, a rigid rover should settle as
+    it does at yaw 0. It does not: at standstill the rim's lateral shear acts as a stiff damper
+    (WTIM's shear displacement is the shear rate over the floored rate omega_reg) that the
+    coupler holds explicitly, and the chassis' roll and yaw ring in a period-2 limit cycle.
+    Measured after 2 s on LETE sand: Husky at 5 ms Fy +-76 N per wheel (60 % of its load),
+    Fz chatter 21 % per step, |omega| 0.28 rad/s; at 2.5 ms Fy +-80 N, 4.2 %, 0.08 rad/s; UGV
+    at 5 ms Fy +-400 N, 12 %, 0.14 rad/s; the same from a yaw of 0.3 rad. The wheel centres'
+    lateral speed stays ~1e-15 m/s (a per-wheel lateral backward-Euler step, tried, changes
+    nothing): the mode is the rim bottoms' lateral motion through the chassis' roll and yaw,
+    which a coupled step with the rigid body's mobility would cover (MER's mobility_step has
+    such rows, and MER settles from 1e-12 rad: Fz chatter 0.45 %). Strict: when this passes,
+    the symmetric_start marks above can go."""
+    sim = Simulation(rover, Terrain.flat("wong_lete_sand", 8.0, 0.05), dt=dt,
+                     start=(0.0, 0.0, 1e-12))
+    try:
+        tail = int(round(0.25 / dt))
+        fz, fy = [], []
+        for k in range(int(round(2.0 / dt))):
+            sim.step(1)
+            if k >= int(round(2.0 / dt)) - tail:
+                r = sim.wheels_readout()
+                fz.append(r.force[:, 2].copy())
+                fy.append(r.force[:, 1].copy())
+        fz, fy = np.array(fz), np.array(fy)
+        chatter = np.max(np.abs(np.diff(fz, axis=0))) / np.mean(fz[-1])
+        _, ang = sim.base_velocity()
+        assert chatter < 0.01 and np.abs(fy).max() < 0.05 * np.mean(fz[-1])
+        assert np.linalg.norm(ang) < 1e-2
+    finally:
+        sim.close()
