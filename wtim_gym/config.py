@@ -82,7 +82,8 @@ _META_KEYS = frozenset({"name", "description", "source", "notes"})
 # the optional ones; these lists are the fallback and define what is required.
 _SOIL_REQUIRED = ("c", "phi", "n", "kc", "kphi", "K")
 _SOIL_OPTIONAL = (
-    "gamma", "Kr", "Kw", "n1", "kc_reece", "kphi_reece", "Kt", "Kl", "Krt", "Kwt", "Krl", "Kwl",
+    "gamma", "Kr", "Kw", "n1", "n2", "kc_reece", "kphi_reece", "Kt", "Kl", "Krt", "Kwt", "Krl",
+    "Kwl",
 )
 _SOIL_ANGLES = frozenset({"phi"})
 
@@ -324,9 +325,9 @@ def soil_from_mapping(data: Mapping[str, Any], *, src: str = "", default_name: s
     """Build a :class:`~wtim_gym.terramechanics.Soil` from a parsed YAML mapping.
 
     ``phi_deg`` (degrees) becomes ``phi`` (radians). Required: c, phi_deg, n, kc, kphi, K.
-    Optional: every other Soil field (gamma, Kr, Kw, n1, kc_reece, kphi_reece, Kt, Kl, Krt, Kwt,
-    Krl, Kwl). Raises ValueError naming an unknown, missing or non-numeric key; range checks are
-    the Soil constructor's.
+    Optional: every other Soil field (gamma, Kr, Kw, n1, n2, kc_reece, kphi_reece, Kt, Kl, Krt,
+    Kwt, Krl, Kwl). Raises ValueError naming an unknown, missing or non-numeric key; range checks
+    are the Soil constructor's.
     """
     from wtim_gym.terramechanics import Soil
 

@@ -297,7 +297,8 @@ class Soil:
     Attributes:
         c: cohesion [Pa].
         phi: internal friction angle [rad].
-        n: sinkage exponent n0 [-]; the exponent used is n0 + n1 |s| (Ding et al. 2011).
+        n: sinkage exponent n0 [-]; the exponent used is n0 + n1 |s| (Ding et al. 2011) when
+            driving (s >= 0) and n0 + n2 |s| when skidding (s < 0); both give n0 at s = 0.
         kc: Bekker cohesive modulus [N/m^(n+1)].
         kphi: Bekker frictional modulus [N/m^(n+2)].
         K: Janosi shear deformation modulus [m].
@@ -305,7 +306,11 @@ class Soil:
         Kr: Wong hump law, residual / maximum shear stress [-] (None: 1, no hump).
         Kw: Wong hump law, displacement at maximum shear stress [m] (required by
             ``shear_law="wong"``).
-        n1: slip coefficient of the sinkage exponent [-].
+        n1: slip coefficient of the sinkage exponent [-] (driving; also skidding when n2 is None).
+        n2: skid coefficient of the sinkage exponent [-], used for s < 0 (None: n1, the
+            symmetric law n0 + n1 |s|, bit for bit). Measured skid sinkage often needs its own
+            branch: the CMU single-wheel model uses n0 + 0.01 s driving and n0 + 0.55 |s| skidding
+            (Pavlov & Johnson, robomechanics/3d-terramechanics); ``wtim_soil_exponent`` in wtim.h.
         kc_reece, kphi_reece: Reece moduli k'c, k'phi [-] (required by ``pressure="reece"``).
         Kt, Kl: anisotropic tangential / lateral shear moduli [m] (None: K).
         Krt, Kwt, Krl, Kwl: anisotropic hump-law parameters (None: Kr, Kw).
@@ -330,6 +335,7 @@ class Soil:
     Kwt: float | None = None
     Krl: float | None = None
     Kwl: float | None = None
+    n2: float | None = None
     name: str = ""
     _c: bytes = field(init=False, repr=False, compare=False, hash=False, default=b"")
 
@@ -372,7 +378,8 @@ class Soil:
         kr = opt(self.Kr, 1.0)
         kw = opt(self.Kw, 0.0)
         return {
-            "c": self.c, "phi": self.phi, "n": self.n, "n1": self.n1, "kc": self.kc,
+            "c": self.c, "phi": self.phi, "n": self.n, "n1": self.n1,
+            "n2": opt(self.n2, math.nan), "kc": self.kc,
             "kphi": self.kphi, "kc_r": opt(self.kc_reece, 0.0),
             "kphi_r": opt(self.kphi_reece, 0.0), "gamma": self.gamma, "K": self.K, "Kr": kr,
             "Kw": kw, "Kt": opt(self.Kt, self.K), "Kl": opt(self.Kl, self.K),

@@ -298,7 +298,8 @@ class RoverEnv(gym.Env):
                 kw[k] = val + rng.uniform(lo, hi) if k == "phi" else val * rng.uniform(lo, hi)
             kw["phi"] = min(max(kw.get("phi", s.phi), 0.05), 1.3)
             if "n" in kw:  # the core's range of Ding's exponent at full slip: n + n1 <= 3
-                kw["n"] = min(kw["n"], MAX_SINKAGE_EXPONENT - s.n1)
+                skid = s.n1 if s.n2 is None else s.n2  # and n + n2 <= 3 at full skid
+                kw["n"] = min(kw["n"], MAX_SINKAGE_EXPONENT - max(s.n1, skid))
             out.append(dataclasses.replace(s, **kw))
         return out
 

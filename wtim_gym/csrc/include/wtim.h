@@ -86,6 +86,8 @@ typedef struct wtimSoil_ {            /* soil: one homogeneous terrain material 
   double phi;                         /* internal friction angle                    rad        */
   double n;                           /* sinkage exponent n0 (n = n0 + n1 |s|)      -          */
   double n1;                          /* slip coefficient of the exponent (Ding)    -          */
+  double n2;                          /* skid coefficient: n = n0 + n2 |s| for s < 0;
+                                         NaN (the default): n1, the symmetric law   -          */
   double kc;                          /* Bekker cohesive modulus                    N/m^(n+1)  */
   double kphi;                        /* Bekker frictional modulus                  N/m^(n+2)  */
   double kc_r;                        /* Reece cohesive modulus k'c                 -          */
@@ -164,9 +166,17 @@ typedef struct wtimError_ {           /* human-readable reason for a non-OK stat
 /* Fill with documented defaults.  wtim_options_default: Wong-Reece a0 = 0.4, a1 = 0.15,
  * linear exit b0 = b1 = 0 (theta_r = 0), isotropic Janosi shear, Bekker pressure, side walls on,
  * Gauss with n_theta = 4, n_y = 3, n_rs = 2, panels = 1, omega_reg = 1e-2, v_eps = 1e-7,
- * v_blend = 1e-2.  wtim_soil_default: zeros except Kr = 1, Krt = Krl = 1 (no hump). */
+ * v_blend = 1e-2.  wtim_soil_default: zeros except Kr = 1, Krt = Krl = 1 (no hump) and
+ * n2 = NaN (skid coefficient = n1: the symmetric slip-sinkage law). */
 void wtim_options_default(wtimOptions* opt);
 void wtim_soil_default(wtimSoil* soil);
+
+/* The sinkage exponent at slip ratio s (eq. 20): n0 + n1 |s| when driving (s >= 0) and
+ * n0 + n2 |s| when skidding (s < 0), n2 = NaN standing for n1. Ding et al.'s slip-sinkage law
+ * n0 + n1 |s| with a separate skid branch (as the CMU single-wheel model of Pavlov & Johnson,
+ * robomechanics/3d-terramechanics: n0 + 0.01 s driving, n0 + 0.55 |s| skidding); continuous at
+ * s = 0, where both give n0. */
+double wtim_soil_exponent(const wtimSoil* soil, double s);
 
 /* Check every field; on failure return the status and, if err != NULL, a message naming the
  * field and its valid range. */

@@ -208,10 +208,10 @@ static PyObject* state_to_py(const wtimState* s) {
 
 /*------------------------------------- pack / unpack -----------------------------------------*/
 
-#define SOIL_NF 18
+#define SOIL_NF 19
 static const char* soil_fields[SOIL_NF] = {"c",  "phi", "n",  "n1", "kc",  "kphi",
                                            "kc_r", "kphi_r", "gamma", "K", "Kr", "Kw",
-                                           "Kt", "Kl",  "Krt", "Kwt", "Krl", "Kwl"};
+                                           "Kt", "Kl",  "Krt", "Kwt", "Krl", "Kwl", "n2"};
 #define WHEEL_NF 4
 static const char* wheel_fields[WHEEL_NF] = {"r", "b", "hg", "mu"};
 #define OPT_NF 20
@@ -223,7 +223,7 @@ static const char* opt_fields[OPT_NF] = {
 static double* soil_ptr(wtimSoil* s, int i) {
   double* p[SOIL_NF] = {&s->c,    &s->phi, &s->n,   &s->n1,  &s->kc,  &s->kphi,
                         &s->kc_r, &s->kphi_r, &s->gamma, &s->K, &s->Kr, &s->Kw,
-                        &s->Kt,   &s->Kl,  &s->Krt, &s->Kwt, &s->Krl, &s->Kwl};
+                        &s->Kt,   &s->Kl,  &s->Krt, &s->Kwt, &s->Krl, &s->Kwl, &s->n2};
   return p[i];
 }
 

@@ -57,13 +57,15 @@ typedef struct {
   double* damp_ref;                   /* (n,) sinkage at which it is fully on [m] */
   double gravity;                     /* magnitude of gravity [m/s^2]: the implicit steps'
                                          first estimate of the other forces and their bound  */
-  /* slip-sinkage relaxation (set_slip_sinkage): the s in Ding's exponent n = n0 + n1 |s| is a
+  /* slip-sinkage relaxation (set_slip_sinkage): the s in Ding's exponent n = n0 + n1 |s|
+   * (n0 + n2 |s| when skidding, wtim_soil_exponent) is a
    * per-wheel state that follows the (signed) kinematic slip over a travel of sn_len wheel
    * radii; updated once per compute()/compute_rigid(), i.e. once per physics step */
   double sn_len;                      /* relaxation length [wheel radii]; 0: instantaneous   */
   double sn_dt;                       /* the last drive()'s dt [s] (0 before the first)      */
   double* sn;                         /* (n,) the relaxed (signed) slip of each wheel        */
-  wtimSoil* wsoil;                    /* (n,) each wheel's soil with n = n0 + n1 |sn|, n1 = 0 */
+  wtimSoil* wsoil;                    /* (n,) each wheel's soil with n the exponent at sn
+                                         (n0 + n1 |sn|, or n0 + n2 |sn| skidding), n1 = 0 */
   /* articulated suspension (set_mobility): the coupled implicit step of all wheels at once */
   double* mob;                        /* (2n, 2n) mobility of the wheel centres along x2, N  */
   double* mob_pre;                    /* (n, 2) motor torque from mobility_step, valid flag  */
@@ -565,9 +567,11 @@ static int compute_core(Coupler* self) {
     for (i = 0; i < n; i++) {
       wtimSoil* ws = self->wsoil + i;
       *ws = self->soils[self->soil_idx[i]];
-      if (ws->n1 != 0.0) {
-        ws->n += ws->n1 * fabs(self->sn[i]);
+      if (ws->n1 != 0.0 || (!isnan(ws->n2) && ws->n2 != 0.0)) {
+        /* the core's exponent at the relaxed slip (n1 driving, n2 skidding), then frozen */
+        ws->n = wtim_soil_exponent(ws, self->sn[i]);
         ws->n1 = 0.0;
+        ws->n2 = NAN;
       }
     }
   }
@@ -2732,7 +2736,8 @@ fail:
 static PyObject* coupler_get_n(Coupler* self, void* closure) { return PyLong_FromLong(self->n); }
 PyDoc_STRVAR(set_slip_sinkage_doc,
              "set_slip_sinkage(length)\n\n"
-             "Relax the slip of Ding's slip-sinkage exponent n = n0 + n1 |s|: with length > 0\n"
+             "Relax the slip of Ding's slip-sinkage exponent n = n0 + n1 |s| (n0 + n2 |s|\n"
+             "when skidding, s < 0): with length > 0\n"
              "[wheel radii] each wheel's s in the exponent is a state that follows the\n"
              "kinematic s over a travel of length radii (rim or centre speed, the larger),\n"
              "so a wheel at creep speed does not soften its soil within one step; 0 (the\n"

@@ -50,7 +50,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
   s = slip_ratio(v[0], w[1] * r, o->v_blend > o->v_eps ? o->v_blend : o->v_eps, &skid);
   c->slip = s;
   if (skid) c->flags |= WTIM_FLAG_SKID;
-  c->n = soil->n + soil->n1 * fabs(s);
+  c->n = wtim_soil_exponent(soil, s);
   c->am = wtim__clamp(o->a0 + o->a1 * s, 0.0, 1.0);
   c->bfac = o->b0 + o->b1 * s;
   if (c->bfac < -1.0 || c->bfac > 0.0) {

@@ -54,6 +54,12 @@ void wtim_soil_default(wtimSoil* s) {
   s->Kr = 1.0;
   s->Krt = 1.0;
   s->Krl = 1.0;
+  s->n2 = NAN;
+}
+
+double wtim_soil_exponent(const wtimSoil* soil, double s) {
+  const double k = s < 0.0 && !isnan(soil->n2) ? soil->n2 : soil->n1;
+  return soil->n + k * fabs(s);
 }
 
 /* value must be finite and in [lo, hi] (lo_open/hi_open make the bound strict). */
@@ -82,6 +88,14 @@ wtimStatus wtim_soil_check(const wtimSoil* soil, const wtimOptions* opt, wtimErr
     return wtim__fail(err, WTIM_ERR_SOIL,
                       "soil.n + soil.n1 = %g is invalid: the exponent at |s| = 1 must be in (0, 3]",
                       soil->n + soil->n1);
+  if (!isnan(soil->n2)) { /* NaN: the skid branch uses n1 */
+    CHECK(WTIM_ERR_SOIL, soil, n2, -3.0, 0, 3.0, 0, " (NaN: same as n1)");
+    if (!(soil->n + soil->n2 > 0.0 && soil->n + soil->n2 <= 3.0))
+      return wtim__fail(err, WTIM_ERR_SOIL,
+                        "soil.n + soil.n2 = %g is invalid: the exponent at s = -1 must be in "
+                        "(0, 3]",
+                        soil->n + soil->n2);
+  }
   CHECK(WTIM_ERR_SOIL, soil, gamma, 0.0, 0, 1e6, 0, " N/m^3");
   CHECK(WTIM_ERR_SOIL, soil, K, 0.0, 1, 10.0, 0, " m");
   {

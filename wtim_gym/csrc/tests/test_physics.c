@@ -704,6 +704,55 @@ static void test_preload(void) {
   }
 }
 
+/* the skid branch of the slip-sinkage exponent: n2 = NaN (the default) is n1 to the bit,
+ * the branches meet at s = 0, and an explicit n2 changes only the skid side */
+static void test_skid_exponent(void) {
+  wtimSoil s;
+  wtimWheel w = {0.09, 0.11, 0.0, 0.0};
+  wtimOptions o;
+  wtimError e;
+  soil_fjs1(&s);
+  wtim_options_default(&o);
+  CHECK(isnan(s.n2), "wtim_soil_default: n2 = %g, not NaN (same as n1)", s.n2);
+  s.n1 = 0.3;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_OK, "n2 = NaN rejected: %s", e.msg);
+  for (int i = 0; i < 5; ++i) {
+    const double sl = -1.0 + 0.5 * i;
+    CHECK(wtim_soil_exponent(&s, sl) == s.n + s.n1 * fabs(sl), "n2 = NaN at s = %g", sl);
+  }
+  {
+    wtimSoil s2 = s;
+    wtimState x;
+    wtimResult r0, r1, r2;
+    s2.n2 = s.n1; /* explicit n2 = n1: the same forces to the bit */
+    wtim_state_steady(&w, 0.02, 0.2, -0.4, 0.1, &x);
+    eval(&s, &w, &o, &x, &r0);
+    eval(&s2, &w, &o, &x, &r1);
+    CHECK(memcmp(r0.force, r1.force, sizeof r0.force) == 0, "n2 = n1 differs from n2 = NaN");
+    s2.n2 = 0.9; /* a softer skid: more sinkage at the same load, so Fz falls at fixed hf */
+    eval(&s2, &w, &o, &x, &r2);
+    CHECK(r2.force[2] < r0.force[2], "n2 = 0.9 skidding: Fz %g not below %g", r2.force[2],
+          r0.force[2]);
+    wtim_state_steady(&w, 0.02, 0.2, 0.4, 0.1, &x); /* driving: n2 unused */
+    eval(&s, &w, &o, &x, &r0);
+    eval(&s2, &w, &o, &x, &r2);
+    CHECK(memcmp(r0.force, r2.force, sizeof r0.force) == 0, "n2 changed a driving wheel");
+  }
+  s.n2 = 0.9;
+  CHECK(wtim_soil_exponent(&s, -1e-300) == s.n && wtim_soil_exponent(&s, 0.0) == s.n &&
+            fabs(wtim_soil_exponent(&s, -1e-9) - s.n) < 1e-8,
+        "skid exponent not continuous at s = 0");
+  CHECK(wtim_soil_exponent(&s, -0.5) == s.n + 0.45, "skid exponent at s = -0.5: %g",
+        wtim_soil_exponent(&s, -0.5));
+  s.n2 = 2.5; /* n + n2 > 3 */
+  e.msg[0] = 0;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_ERR_SOIL && strstr(e.msg, "n2"),
+        "n + n2 = 3.5 accepted or unnamed: '%s'", e.msg);
+  s.n2 = INFINITY;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_ERR_SOIL && strstr(e.msg, "n2"), "n2 = inf: '%s'",
+        e.msg);
+}
+
 int main(void) {
   test_defaults();
   test_liftoff();
@@ -712,6 +761,7 @@ int main(void) {
   test_reference_case();
   test_plate_implicit();
   test_preload();
+  test_skid_exponent();
   printf("test_physics: %d checks, %d failed\n", g_checks, g_fail);
   return g_fail ? (g_fail > 100 ? 100 : g_fail) : 0;
 }

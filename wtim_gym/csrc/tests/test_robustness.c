@@ -76,7 +76,7 @@ static const field_t k_soil_fields[] = {
     FD(wtimSoil, kc),  FD(wtimSoil, kphi), FD(wtimSoil, kc_r),   FD(wtimSoil, kphi_r),
     FD(wtimSoil, gamma), FD(wtimSoil, K),  FD(wtimSoil, Kr),     FD(wtimSoil, Kw),
     FD(wtimSoil, Kt),  FD(wtimSoil, Kl),   FD(wtimSoil, Krt),    FD(wtimSoil, Kwt),
-    FD(wtimSoil, Krl), FD(wtimSoil, Kwl)};
+    FD(wtimSoil, Krl), FD(wtimSoil, Kwl),  FD(wtimSoil, n2)};
 static const field_t k_wheel_fields[] = {FD(wtimWheel, r), FD(wtimWheel, b), FD(wtimWheel, hg),
                                          FD(wtimWheel, mu)};
 static const field_t k_opt_fields[] = {
@@ -90,7 +90,7 @@ static const field_t k_opt_fields[] = {
 
 /* every field name of the public structs (and the obvious aliases for the state vectors) */
 static const char* k_names[] = {
-    "c", "phi", "n", "n1", "kc", "kphi", "kc_r", "kphi_r", "gamma", "K", "Kr", "Kw", "Kt", "Kl",
+    "c", "phi", "n", "n1", "n2", "kc", "kphi", "kc_r", "kphi_r", "gamma", "K", "Kr", "Kw", "Kt", "Kl",
     "Krt", "Kwt", "Krl", "Kwl", "r", "b", "hg", "mu", "a0", "a1", "b0", "b1", "lam", "lam0",
     "lam1", "exit_model", "shear_mode", "shear_law", "pressure", "side_walls", "quadrature",
     "n_theta", "n_y", "n_rs", "panels", "omega_reg", "v_eps", "v_blend", "sinkage", "v", "w",
