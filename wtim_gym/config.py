@@ -62,8 +62,11 @@ __all__ = [
     "load_soil",
     "load_wheel",
     "load_yaml",
+    "options_to_mapping",
     "soil_from_mapping",
+    "soil_to_mapping",
     "wheel_from_mapping",
+    "wheel_to_mapping",
 ]
 
 #: Environment variable that, when set, overrides where the ``configs/`` tree is looked up.
@@ -352,6 +355,25 @@ def soil_from_mapping(data: Mapping[str, Any], *, src: str = "", default_name: s
         raise ValueError(f"{src}: {exc}" if src else str(exc)) from exc
 
 
+def soil_to_mapping(soil: Soil, **meta: str) -> dict[str, Any]:
+    """The YAML mapping of a soil (inverse of :func:`soil_from_mapping`): ``phi_deg`` in degrees,
+    None fields left out, ``meta`` (name, description, source, notes) first."""
+    out: dict[str, Any] = {k: v for k, v in meta.items() if v}
+    if soil.name and "name" not in out:
+        out["name"] = soil.name
+    for f in dataclasses.fields(soil):
+        if f.name in ("name", "_c") or not f.init:
+            continue
+        v = getattr(soil, f.name)
+        if v is None:
+            continue
+        if f.name in _SOIL_ANGLES:
+            out[f.name + "_deg"] = round(math.degrees(v), 10)  # 29, not 29.000000000000004
+        else:
+            out[f.name] = float(v)
+    return out
+
+
 def load_soil(name_or_path: str | os.PathLike[str]) -> Soil:
     """Load a soil by name (``configs/soils/<name>.yaml``) or from a YAML file path."""
     p = config_path("soils", name_or_path)
@@ -433,6 +455,15 @@ def wheel_from_mapping(data: Mapping[str, Any], *, src: str = "") -> Wheel:
         raise ValueError(f"{src}: {exc}" if src else str(exc)) from exc
 
 
+def wheel_to_mapping(wheel: Wheel, **meta: str) -> dict[str, Any]:
+    """The YAML mapping of a wheel (inverse of :func:`wheel_from_mapping`)."""
+    out: dict[str, Any] = {k: v for k, v in meta.items() if v}
+    out.update(radius=wheel.radius, width=wheel.width)
+    if wheel.grouser_height or wheel.grouser_ratio:
+        out.update(grouser_height=wheel.grouser_height, grouser_ratio=wheel.grouser_ratio)
+    return out
+
+
 def load_wheel(name_or_path: str | os.PathLike[str]) -> Wheel:
     """Load a wheel by name (``configs/wheels/<name>.yaml``) or from a YAML file path."""
     p = config_path("wheels", name_or_path)
@@ -472,6 +503,22 @@ def load_options(data: Mapping[str, Any] | None = None, *, src: str = "") -> Mod
         return ModelOptions(**kwargs)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{src}: {exc}" if src else str(exc)) from exc
+
+
+def options_to_mapping(options: ModelOptions, *, all_fields: bool = False) -> dict[str, Any]:
+    """ModelOptions fields as a mapping for :func:`load_options` (and an environment's
+    ``soil_options``): the fields that differ from the defaults, or every field."""
+    from wtim_gym.terramechanics import ModelOptions
+
+    default = ModelOptions()
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(options):
+        if not f.init:
+            continue
+        v = getattr(options, f.name)
+        if all_fields or v != getattr(default, f.name):
+            out[f.name] = v
+    return out
 
 
 @dataclass(frozen=True)
