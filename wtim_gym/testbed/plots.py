@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -99,6 +100,78 @@ def plot_demo(rows: Sequence[dict[str, Any]], path: str | os.PathLike[str], *,
         ax.plot(*_xy(rows, col, scale), marker="o", ms=3)
         ax.set(xlabel="slip ratio s [-]", ylabel=label)
         ax.grid(True, alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return _save(fig, path, dpi)
+
+
+#: Calibration plots: quantity -> (model-table column, axis label, factor CSV unit -> plotted).
+CALIBRATION_AXES: dict[str, tuple[str, str]] = {
+    "drawbar_pull": ("drawbar_pull_N", "drawbar pull Fx [N]"),
+    "lateral_force": ("lateral_force_N", "lateral force [N] (data's sign)"),
+    "sinkage": ("sinkage_mm", "sinkage [mm]"),
+    "driving_torque": ("driving_torque_Nm", "driving torque -My [N m]"),
+}
+
+
+def plot_parity(table: Sequence[dict[str, Any]], quantity: str, path: str | os.PathLike[str],
+                *, r2: dict[str, float] | None = None, title: str = "",
+                dpi: int = 100) -> Path:
+    """Model against measurement for one quantity, a marker per split (calibration)."""
+    col, label = CALIBRATION_AXES[quantity]
+    fig, ax = plt.subplots(figsize=(4.2, 4.0), layout="constrained")
+    styles = {"train": ("o", "C0"), "holdout": ("s", "C3"), "other": ("^", "C2")}
+    lo, hi = math.inf, -math.inf
+    for split, (marker, color) in styles.items():
+        pts = [(r[col], r["model_" + col]) for r in table if r["split"] == split
+               and math.isfinite(r.get(col, math.nan)) and math.isfinite(r["model_" + col])]
+        if not pts:
+            continue
+        xs, ys = zip(*pts, strict=True)
+        lo, hi = min(lo, *xs, *ys), max(hi, *xs, *ys)
+        lab = split if not r2 or split not in r2 else f"{split} (R² = {r2[split]:.3f})"
+        ax.scatter(xs, ys, marker=marker, s=18, color=color, label=lab,
+                   facecolors="none" if split != "train" else color)
+    if math.isfinite(lo):
+        pad = 0.05 * (hi - lo or 1.0)
+        ax.plot([lo - pad, hi + pad], [lo - pad, hi + pad], color="k", lw=0.7)
+    ax.set(xlabel=f"measured {label}", ylabel=f"model {label}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=9)
+    return _save(fig, path, dpi)
+
+
+def plot_calibration_curves(table: Sequence[dict[str, Any]],
+                            curves: dict[float, dict[str, Sequence[float]]],
+                            quantities: Sequence[str], path: str | os.PathLike[str], *,
+                            title: str = "", dpi: int = 100) -> Path:
+    """Quantities against slip, a colour per slip angle: measurements as points (filled:
+    training, open: held out or other), the calibrated model as lines (``curves``: slip angle
+    in degrees -> {"slip": ..., <table column>: ...})."""
+    fig, axes = plt.subplots(1, len(quantities), figsize=(3.6 * len(quantities), 3.5),
+                             layout="constrained", squeeze=False)
+    betas = sorted({r["slip_angle_deg"] for r in table if r["split"] != "excluded"})
+    cmap = plt.get_cmap("viridis")
+    for ax, q in zip(axes[0], quantities, strict=True):
+        col, label = CALIBRATION_AXES[q]
+        for k, beta in enumerate(betas):
+            color = cmap(k / max(1, len(betas) - 1) * 0.9)
+            rows = [r for r in table if r["slip_angle_deg"] == beta
+                    and math.isfinite(r.get(col, math.nan))]
+            for split, face in (("train", color), ("holdout", "none"), ("other", "none")):
+                pts = [(r["slip"], r[col]) for r in rows if r["split"] == split]
+                if pts:
+                    xs, ys = zip(*pts, strict=True)
+                    ax.scatter(xs, ys, s=16, color=color, facecolors=face, lw=0.9)
+            if beta in curves and col in curves[beta]:
+                ax.plot(curves[beta]["slip"], curves[beta][col], color=color, lw=1.2,
+                        label=f"{beta:g} deg")
+        ax.set(xlabel="slip ratio s [-]", ylabel=label)
+        ax.grid(True, alpha=0.3)
+        ax.axhline(0.0, color="k", lw=0.5)
+    axes[0, 0].legend(fontsize=7, title="slip angle (lines: model)", title_fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
     return _save(fig, path, dpi)
