@@ -693,7 +693,7 @@ def calibrate(
     seed: int = 0,
     lateral_sign: str | float | None = None,
     bootstrap: int = 0,
-    max_nfev: int = 300,
+    max_nfev: int = 100,
     progress: Callable[[str], None] | None = None,
 ) -> CalibrationResult:
     """Fit fields of ``soil`` and ``options`` to measured steady single-wheel points.
