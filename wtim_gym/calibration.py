@@ -993,7 +993,8 @@ def calibrate(
         for q in avail:
             colname, factor, _ = QUANTITIES[q]
             v = pred[q][i] / factor
-            row["model_" + colname] = float(v * d.lateral_sign if q == "lateral_force" else v)
+            v = v * d.lateral_sign if q == "lateral_force" else v
+            row["model_" + colname] = float(v) + 0.0  # no -0.0
         row["status"] = status[i]
         table.append(row)
     n_fail = sum(1 for i in range(n) if status[i] != "ok" and split[i] != "excluded")

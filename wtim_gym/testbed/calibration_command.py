@@ -1,13 +1,14 @@
 """The ``wtim-gym calibrate`` command: fit WTIM to a measured CSV, write YAML, JSON and PNGs.
 
-``wtim-gym calibrate DATA.csv --soil NAME|FILE --wheel NAME|FILE --fit a0,a1,b0,n1,n2
-[--train slip_angle_deg=0,30] [--holdout slip_angle_deg=15,45] --out DIR`` writes into DIR:
+``wtim-gym calibrate DATA.csv --soil NAME|FILE --wheel NAME|FILE --fit a0,a1,b0,n1,n2 [--train
+slip_angle_deg=0,30] [--holdout slip_angle_deg=15,45] --out DIR`` writes into DIR:
 ``soil.yaml``, ``wheel.yaml``, ``options.yaml`` (the calibrated model: ``--soil DIR/soil.yaml``
 for the testbed, ``soil="DIR/soil.yaml", soil_options=load_yaml("DIR/options.yaml")`` for an
-environment), ``experiment.yaml`` (for ``wtim-gym testbed fig12 --experiment``),
-``calibration.json`` (parameters, uncertainties, R² and RMSE per split and quantity, the data's
-other models on the same points), ``predictions.csv`` (per point), ``parity_<quantity>.png`` and
-``slip_curves.png``. The schema of DATA.csv: :mod:`wtim_gym.calibration`, ``docs/validation.md``.
+environment such as SlopeTraversal-v0), ``experiment.yaml`` (for ``wtim-gym testbed fig12
+--experiment``), ``calibration.json`` (parameters, uncertainties, R² and RMSE per split and
+quantity, the data's other models on the same points), ``predictions.csv`` (per point),
+``parity_<quantity>.png`` and ``slip_curves.png``. The schema of DATA.csv:
+:mod:`wtim_gym.calibration`, ``docs/validation.md``.
 """
 
 from __future__ import annotations
