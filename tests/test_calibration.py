@@ -320,3 +320,17 @@ def test_cmu_command_end_to_end(tmp_path):
     j = json.loads((tmp_path / "calibration.json").read_text())
     assert j["stats"]["holdout"]["drawbar_pull"]["r2"] >= 0.95
     assert j["n_points"]["excluded"] == 9  # 90 deg: outside the steady-state solver
+
+
+def test_driving_torque_is_fitted_when_measured():
+    cols = _synthetic(betas=(0.0,), noise=0.0)
+    soil = SOIL.replace(n1=TRUE["n1"], n2=TRUE["n2"])
+    opts = ModelOptions(a0=TRUE["a0"], b0=TRUE["b0"])
+    cols["driving_torque_Nm"] = [steady_state(soil, WHEEL, ld, s, 0.0, opts).driving_torque
+                                 for s, ld in zip(cols["slip"], cols["load_N"], strict=True)]
+    res = cal.calibrate(cal.MeasuredData(cols), soil, WHEEL, opts.replace(a0=0.2), fit=("a0",),
+                        starts=1)
+    assert "driving_torque" in res.quantities
+    assert res.stats["train"]["driving_torque"]["r2"] > 0.999
+    assert res.parameters["a0"] == pytest.approx(TRUE["a0"], abs=1e-3)
+    assert "model_driving_torque_Nm" in res.table[0]
