@@ -11,19 +11,12 @@
  * Deterministic (xorshift64*, fixed seed).
  */
 #include "wtim.h"
+#include "test_rng.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
-typedef struct { unsigned long long s; } rng_t;
-static unsigned long long rnext(rng_t* g) {
-  g->s ^= g->s >> 12; g->s ^= g->s << 25; g->s ^= g->s >> 27;
-  return g->s * 2685821657736338717ULL;
-}
-static double runi(rng_t* g, double lo, double hi) {
-  return lo + (hi - lo) * ((double)(rnext(g) >> 11) * (1.0 / 9007199254740992.0));
-}
 
 /* FNV-1a over bytes */
 static unsigned long long fnv(unsigned long long h, const void* p, size_t n) {

@@ -12,6 +12,7 @@
  * Deterministic (xorshift64*, fixed seed); no timing assertions.
  */
 #include "wtim.h"
+#include "test_rng.h"
 
 #include <float.h>
 #include <limits.h>
@@ -40,16 +41,7 @@ static int g_fail = 0;
   } while (0)
 
 /*---------------------------------------- random numbers -------------------------------------*/
-typedef struct { unsigned long long s; } rng_t;
-static unsigned long long rnext(rng_t* g) {
-  g->s ^= g->s >> 12; g->s ^= g->s << 25; g->s ^= g->s >> 27;
-  return g->s * 2685821657736338717ULL;
-}
-static double runi(rng_t* g, double lo, double hi) {
-  return lo + (hi - lo) * ((double)(rnext(g) >> 11) * (1.0 / 9007199254740992.0));
-}
-static int rint_(rng_t* g, int n) { return (int)(rnext(g) % (unsigned long long)n); }
-static double rlog(rng_t* g, double lo, double hi) { return exp(runi(g, log(lo), log(hi))); }
+/* rng_t, rnext, runi, rint_, rlog: test_rng.h */
 
 static const double k_bad_doubles[] = {
     NAN, INFINITY, -INFINITY, 0.0, -0.0, -1.0, 1e-300, -1e-300, 1e300, -1e300, DBL_MAX, -DBL_MAX,
