@@ -99,11 +99,11 @@ for step in range(NUM_STEPS):
     rew_buf[step] = torch.tensor(reward, dtype=torch.float32)
     next_obs = torch.Tensor(next_obs)
     next_done = torch.Tensor(np.logical_or(terminations, truncations).astype(np.float32))
-    if "episode" in infos:  # Gymnasium 1.x: a dict of arrays with a mask
+    if "final_info" in infos:  # Gymnasium 0.29: the finished episodes' infos (else None)
+        returns_seen += [float(np.ravel(info["episode"]["r"])[0]) for info in infos["final_info"]
+                         if info and "episode" in info]
+    elif "episode" in infos:  # Gymnasium 1.x: a dict of arrays with a mask
         returns_seen += [float(r) for r, m in zip(infos["episode"]["r"], infos["_episode"]) if m]
-    for info in infos.get("final_info", []) or []:  # Gymnasium 0.29
-        if info and "episode" in info:
-            returns_seen.append(float(info["episode"]["r"]))
 with torch.no_grad():  # GAE
     next_value = agent.get_value(next_obs).reshape(1, -1)
     adv = torch.zeros_like(rew_buf)
