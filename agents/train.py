@@ -51,12 +51,11 @@ SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 # ---------------------------------------------------------------------------------- config
 def load_hyperparams(path: str | Path, env_id: str) -> dict[str, Any]:
     """The raw hyperparameters of ``env_id`` from an rl_zoo3-format YAML file (falls back to a
-    ``default`` entry, as rl_zoo3 does)."""
-    import yaml
+    ``default`` entry, as rl_zoo3 does). A file whose top level is not a mapping of env ids, or
+    that gives a key twice, is a ValueError naming it (:func:`wtim_gym.config.load_yaml`)."""
+    from wtim_gym.config import load_yaml
 
-    data = yaml.safe_load(Path(path).read_text())
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected a mapping env id -> hyperparameters")
+    data = load_yaml(path)
     if env_id in data:
         return copy.deepcopy(data[env_id])
     if "default" in data:

@@ -258,3 +258,17 @@ def test_switchback_policy_zigzags_to_the_goal_and_costs_more_when_skid_steered(
         make_policy("switchback", env, angle=2.0)
     with pytest.raises(ValueError, match="leg"):
         make_policy("switchback", env, leg=0.0)
+
+
+def test_a_hyperparameter_file_that_gives_a_key_twice_is_refused(tmp_path):
+    """rl_zoo3-format files are read by wtim_gym.config.load_yaml: a duplicate key (PyYAML
+    keeps the last one silently) is a ValueError naming the key and its lines."""
+    from agents.train import load_hyperparams
+
+    path = tmp_path / "dup.yaml"
+    path.write_text("wtim_gym/SinkageEscape-v0:\n  n_timesteps: 1000\n  n_timesteps: 2000\n")
+    with pytest.raises(ValueError, match=r"duplicate key 'n_timesteps' \(lines 2 and 3\)"):
+        load_hyperparams(path, "wtim_gym/SinkageEscape-v0")
+    path.write_text("- a list\n")
+    with pytest.raises(ValueError, match="mapping"):
+        load_hyperparams(path, "wtim_gym/SinkageEscape-v0")
