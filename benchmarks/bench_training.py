@@ -1,6 +1,7 @@
 """PPO training throughput beside the plain environment's own speed, in one run (issue 17).
 
 Run:  python benchmarks/bench_training.py [--env wtim_gym/SinkageEscape-v0] [--steps 20000]
+      [--variants dummy:2 subproc:2 subproc:4]
 
 Prints, for one environment with its default settings:
 
@@ -68,15 +69,25 @@ def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int) -> float:
     return float(summary["steps_per_s"])
 
 
-def main() -> None:
+def _variant(text: str) -> tuple[str, int]:
+    kind, _, n = text.partition(":")
+    if kind not in ("dummy", "subproc") or not n.isdigit() or int(n) < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be dummy:N or subproc:N (N >= 1)")
+    return kind, int(n)
+
+
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--env", default="wtim_gym/SinkageEscape-v0", choices=sorted(CONFIGS))
     ap.add_argument("--steps", type=int, default=20_000, help="env steps per measurement")
-    args = ap.parse_args()
+    ap.add_argument("--variants", nargs="+", type=_variant,
+                    default=[("dummy", 2), ("subproc", 2), ("subproc", 4)],
+                    help="vectorisations to train with, as dummy:N / subproc:N")
+    args = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     alone = env_alone(args.env, args.steps)
     rows = [("env alone (1 process, resets included)", alone)]
-    for vec_env, n in (("dummy", 2), ("subproc", 2), ("subproc", 4)):
+    for vec_env, n in args.variants:
         rows.append((f"PPO, {vec_env} x {n}", ppo_training(args.env, args.steps, vec_env, n)))
     print(f"{args.env}, {args.steps} env steps per row")
     print(f"{'':42s} {'env steps/s':>12s} {'/ env alone':>12s}")

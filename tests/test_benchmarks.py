@@ -98,3 +98,11 @@ def test_bench_bullet_loop_runs_both_loops_on_the_same_motion(monkeypatch, capsy
     assert len(row) == 1 and row[0].split()[-1] == "0", out  # no step's obs differ
     import os
     assert "WTIM_GYM_BULLET_LOOP" not in os.environ
+
+
+def test_bench_training_runs(capsys):
+    pytest.importorskip("stable_baselines3")
+    mod = _load("bench_training")
+    mod.main(["--steps", "64", "--variants", "dummy:2"])
+    out = capsys.readouterr().out
+    assert "env alone" in out and "PPO, dummy x 2" in out
