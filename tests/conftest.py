@@ -90,6 +90,7 @@ _pass_offset = np.zeros(3)
 
 @pytest.fixture(autouse=JITTER > 0.0)
 def _jitter_start_pose(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
+    _pass_offset[:] = 0.0
     if request.node.get_closest_marker("symmetric_start"):
         return  # holds only at its exactly symmetric start (the marker's reason says why)
     digest = hashlib.sha256(f"{JITTER_SEED}:{request.node.nodeid}".encode()).digest()
