@@ -57,16 +57,13 @@ def evaluate_variant(env_id: str, policies: Mapping[str, str], seeds: Sequence[i
                      env_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Every controller (label -> ``agents.evaluate`` policy spec) on ``seeds``: the
     ``"controllers"`` mapping of an ``agents.evaluate`` results.json (summary and episodes)."""
-    from agents.evaluate import SB3Policy, evaluate_policy, make_env, make_policy, wrap_trained
+    from agents.evaluate import evaluate_policy, make_env, make_policy
 
     env = make_env(env_id, dict(env_kwargs or {}))
     out: dict[str, Any] = {}
     try:
-        for label, spec in policies.items():
-            if spec.endswith(".zip"):
-                pol = wrap_trained(SB3Policy.load(spec, None, deterministic=True), spec, env)
-            else:
-                pol = make_policy(spec, env, seed=int(seeds[0]))
+        for label, spec in policies.items():  # a model .zip: deterministic, its stats beside it
+            pol = make_policy(spec, env, seed=int(seeds[0]))
             out[label] = evaluate_policy(env, pol, seeds, record=False)
     finally:
         env.close()

@@ -437,33 +437,26 @@ def _current(name: str, soil: Soil, options: ModelOptions) -> float:
 def _relevance(name: str, options: ModelOptions) -> str | None:
     """Why a parameter cannot act under ``options`` (None: it can)."""
     o = options
+    linear = (o.exit_angle == "linear", "exit_angle='linear'")
+    lam_slip = (o.exit_angle == "lambda_slip", "exit_angle='lambda_slip'")
+    aniso_janosi = (o.shear == "anisotropic" and o.shear_law == "janosi",
+                    "shear='anisotropic', shear_law='janosi'")
+    iso_wong = (o.shear == "isotropic" and o.shear_law == "wong",
+                "shear='isotropic', shear_law='wong'")
+    aniso_wong = (o.shear == "anisotropic" and o.shear_law == "wong",
+                  "shear='anisotropic', shear_law='wong'")
+    reece = (o.pressure == "reece", "pressure='reece'")
+    bekker = (o.pressure == "bekker" or o.exit_angle == "lambda_slip", "pressure='bekker'")
     need = {
-        "b0": (o.exit_angle == "linear", "exit_angle='linear'"),
-        "b1": (o.exit_angle == "linear", "exit_angle='linear'"),
+        "b0": linear, "b1": linear,
         "lam": (o.exit_angle == "lambda", "exit_angle='lambda'"),
-        "lam0": (o.exit_angle == "lambda_slip", "exit_angle='lambda_slip'"),
-        "lam1": (o.exit_angle == "lambda_slip", "exit_angle='lambda_slip'"),
-        "Kt": (o.shear == "anisotropic" and o.shear_law == "janosi",
-               "shear='anisotropic', shear_law='janosi'"),
-        "Kl": (o.shear == "anisotropic" and o.shear_law == "janosi",
-               "shear='anisotropic', shear_law='janosi'"),
-        "Kr": (o.shear == "isotropic" and o.shear_law == "wong",
-               "shear='isotropic', shear_law='wong'"),
-        "Kw": (o.shear == "isotropic" and o.shear_law == "wong",
-               "shear='isotropic', shear_law='wong'"),
-        "Krt": (o.shear == "anisotropic" and o.shear_law == "wong",
-                "shear='anisotropic', shear_law='wong'"),
-        "Kwt": (o.shear == "anisotropic" and o.shear_law == "wong",
-                "shear='anisotropic', shear_law='wong'"),
-        "Krl": (o.shear == "anisotropic" and o.shear_law == "wong",
-                "shear='anisotropic', shear_law='wong'"),
-        "Kwl": (o.shear == "anisotropic" and o.shear_law == "wong",
-                "shear='anisotropic', shear_law='wong'"),
+        "lam0": lam_slip, "lam1": lam_slip,
+        "Kt": aniso_janosi, "Kl": aniso_janosi,
+        "Kr": iso_wong, "Kw": iso_wong,
+        "Krt": aniso_wong, "Kwt": aniso_wong, "Krl": aniso_wong, "Kwl": aniso_wong,
         "K": (o.shear_law == "janosi", "shear_law='janosi'"),
-        "kc_reece": (o.pressure == "reece", "pressure='reece'"),
-        "kphi_reece": (o.pressure == "reece", "pressure='reece'"),
-        "kc": (o.pressure == "bekker" or o.exit_angle == "lambda_slip", "pressure='bekker'"),
-        "kphi": (o.pressure == "bekker" or o.exit_angle == "lambda_slip", "pressure='bekker'"),
+        "kc_reece": reece, "kphi_reece": reece,
+        "kc": bekker, "kphi": bekker,
         "gamma": (o.side_walls or o.pressure == "reece", "side_walls=True or pressure='reece'"),
     }
     if name in need and not need[name][0]:
