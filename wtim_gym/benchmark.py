@@ -11,10 +11,8 @@ task's reference controller under the evaluation protocol of docs/benchmark.md:
 
 A score compares returns of that protocol only: another config (rover, reward weights, domain
 randomisation) changes the returns and needs its own reference. The constants were measured with
-``python -m agents.perturbation`` (docs/reproducibility.md), which also shows how much they move
-when the start pose is perturbed by 1e-12: at most 0.07 in return, except TractionControl's
-reference, whose success rate is a knife-edge on 5 of the 100 seeds (0.36 in return, 0.7 score
-points).
+``python -m agents.perturbation``; how much they move under a 1e-12 perturbation of the start
+pose is in docs/benchmark.md and docs/reproducibility.md.
 """
 
 from __future__ import annotations

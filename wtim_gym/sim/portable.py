@@ -5,8 +5,7 @@ kernels for the processor at run time (Haswell, SkylakeX, Zen, ... : different b
 fused multiply-adds), and it evaluates ``np.cos``, ``np.exp``, ``np.power`` and the like with
 SIMD code of its own on some processors (Intel's SVML on AVX-512 machines, its own ``tanh`` on
 AVX2 ones). Either way the last bits of a result depend on the machine, and the soil coupling
-amplifies last-bit differences: a MER trajectory that made the braked anchors creep 0.2 mm with
-OpenBLAS's Sandybridge kernels crept 3.6 mm with its Haswell ones (docs/reproducibility.md).
+amplifies last-bit differences into different trajectories (measured: docs/reproducibility.md).
 
 Everything here uses only IEEE-exact element-wise arithmetic (``+ - * /``, ``sqrt``), sums in a
 fixed order, and Python's ``math`` module (the C library's libm) for transcendental functions,
