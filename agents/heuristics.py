@@ -84,6 +84,8 @@ class Policy:
         u = env.unwrapped
         self.action_space = env.action_space
         self.n_drive = int(u.n_drive)
+        self.n_command = int(getattr(u, "n_command", u.n_drive))
+        self._command_from_wheels = getattr(u, "command_from_wheels", None)
         self.n_steer = int(u.n_steer)
         self.n_slide = int(getattr(u, "n_slide", 0))
         self.index = u.obs_index()
@@ -126,11 +128,14 @@ class Policy:
 
     def _action(self, drive: np.ndarray, steer: np.ndarray | float = 0.0,
                 slide: np.ndarray | float = 0.0) -> np.ndarray:
-        """The env's action: drive, steering and (for a rover with wheelbase slides) slide
-        targets, each in normalised units; slides default to the stroke's middle."""
-        nd, ns = self.n_drive, self.n_drive + self.n_steer
+        """The env's action: drive (one command per driven wheel, mapped to the env's
+        ``drive_interface``), steering and (for a rover with wheelbase slides) slide targets,
+        each in normalised units; slides default to the stroke's middle."""
+        nd, ns = self.n_command, self.n_command + self.n_steer
         a = np.zeros(ns + self.n_slide, dtype=np.float32)
-        a[:nd] = np.clip(drive, -1.0, 1.0)
+        wheels = np.clip(np.broadcast_to(np.asarray(drive, dtype=float), (self.n_drive,)), -1, 1)
+        a[:nd] = (self._command_from_wheels(wheels) if self._command_from_wheels is not None
+                  else wheels)
         if self.n_steer:
             a[nd:ns] = np.clip(steer, -1.0, 1.0)
         if self.n_slide:

@@ -57,6 +57,7 @@ OBSERVATION_SETS = ("proprioceptive", "privileged")
 # soil continues as the edge's surface, which is not the designed task
 OFF_TERRAIN_MARGIN = 0.5
 CONTROL_MODES = ("speed", "torque")
+DRIVE_INTERFACES = ("wheels", "twist")
 # the core's upper bound on the sinkage exponent n + n1 |s| (at |s| = 1)
 MAX_SINKAGE_EXPONENT = 3.0
 
@@ -145,6 +146,14 @@ class RoverEnv(gym.Env):
                                                   or a rover YAML file
     control               ``"speed"``             ``"speed"`` or ``"torque"``: action → wheel
                                                   speed commands (PI) / wheel torque commands
+    drive_interface       ``"wheels"``            ``"wheels"``: one command per driven wheel;
+                                                  ``"twist"`` (skid-steer rovers only: no
+                                                  steering, no slides): two commands, forward
+                                                  u and turn t, each wheel getting
+                                                  clip(u ∓ t/2, −1, 1) (left −, right +; t > 0
+                                                  turns left), as a skid-steer rover's
+                                                  velocity interface (Husky's cmd_vel) drives
+                                                  both sides
     control_rate          20.0                    real in [1, 100] [Hz]: agent decisions per
                                                   simulated second
     physics_dt            None                    None or real in [1e-4, 0.02] [s], at most
@@ -175,6 +184,14 @@ class RoverEnv(gym.Env):
                                                   instantaneous; Simulation's doc)
     render_width/height   320 / 240               integer in [16, 4096] [px]: rgb_array frame
                                                   size
+    command_rate_limit    None                    None or real in (0, 1000] [1/s]: the drive
+                                                  controller's slew-rate limit on each driven
+                                                  wheel's command, in action units per second
+                                                  (from rest to full command in 1/limit s; as
+                                                  the acceleration limits of ROS's
+                                                  diff_drive_controller); observed as
+                                                  ``drive_command``. None: the command is the
+                                                  action at once
     start_offset          (0, 0, 0)               a sequence of 3 reals, each in [−0.1, 0.1]:
                                                   added to the task's start pose (x [m], y [m],
                                                   yaw [rad]) for perturbation studies
@@ -234,6 +251,7 @@ class RoverEnv(gym.Env):
         return {
             "rover": "husky",
             "control": "speed",
+            "drive_interface": "wheels",
             "control_rate": 20.0,
             "physics_dt": None,
             "gravity": 9.80665,
@@ -246,6 +264,7 @@ class RoverEnv(gym.Env):
             "render_width": 320,
             "render_height": 240,
             "start_offset": (0.0, 0.0, 0.0),
+            "command_rate_limit": None,
         }
 
     def __init__(self, render_mode: str | None = None,
@@ -277,8 +296,21 @@ class RoverEnv(gym.Env):
         slides = self.rover_cfg.slides
         n_slide = len(slides.joints) if slides is not None else 0
         self.n_drive, self.n_steer, self.n_slide = n_drive, n_steer, n_slide
+        self.drive_interface = self.config["drive_interface"]
+        twist = self.drive_interface == "twist"
+        if twist and (n_steer or n_slide):
+            raise ValueError(f"drive_interface = 'twist' is invalid for rover "
+                             f"{self.config['rover']!r}: it needs a skid-steer rover (no "
+                             f"steerable wheels, no wheelbase slides; this one has {n_steer} "
+                             f"and {n_slide}); use 'wheels'")
+        #: number of drive commands at the head of the action (2 for "twist")
+        self.n_command = 2 if twist else n_drive
+        # per driven wheel: -1 left, +1 right (the turn command's sign on it)
+        self._turn_sign = np.array([-1.0 if w.side == "left" else 1.0
+                                    for w in self.rover_cfg.driven_wheels])
+        n_act = self.n_command + n_steer + n_slide
         self._slide_limit = slides.limit if slides is not None else 1.0
-        self.action_space = spaces.Box(-1.0, 1.0, (n_drive + n_steer + n_slide,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         self._obs_dim = self._observation_size()
         self._obs_slices = self.obs_index()
         idx = self._obs_slices
@@ -292,7 +324,11 @@ class RoverEnv(gym.Env):
         # the Bullet client every episode's Simulation is built in (connected at the first
         # reset, emptied by each next one; disconnected by close() or with the env)
         self._bullet: BulletConnection | None = None
-        self._prev_action = np.zeros(n_drive + n_steer + n_slide)
+        self._prev_action = np.zeros(n_act)
+        # the drive commands after the slew-rate limit (action units), the drive's own state
+        self._drive_command = np.zeros(self.n_command)
+        limit = self.config["command_rate_limit"]
+        self._command_step = None if limit is None else float(limit) / self.config["control_rate"]
         self._steer_limit = math.radians(30.0)
         self._omega_max = self.rover_cfg.nominal_wheel_speed
         from wtim_gym.sim.motor import MotorBank
@@ -308,6 +344,7 @@ class RoverEnv(gym.Env):
         c = self.config
         self._soils: dict[str, Soil] = {}
         check_choice(c, "control", CONTROL_MODES)
+        check_choice(c, "drive_interface", DRIVE_INTERFACES)
         check_choice(c, "observation", OBSERVATION_SETS)
         check_real(c, "control_rate", 1.0, 100.0, "Hz")
         check_real(c, "physics_dt", 1e-4, 0.02, "s", why=" (None: the rover's)")
@@ -330,6 +367,7 @@ class RoverEnv(gym.Env):
         for k in c["reward"]:
             check_real(c, f"reward.{k}", -1e6, 1e6)
         self.options = self._model_options()
+        check_real(c, "command_rate_limit", 0.0, 1000.0, "1/s", lo_open=True, allow_none=True)
         check_int(c, "render_width", 16, 4096, "px")
         check_int(c, "render_height", 16, 4096, "px")
         offset = c["start_offset"]
@@ -457,6 +495,7 @@ class RoverEnv(gym.Env):
         self._prepare_episode()
         self.goal = np.asarray(self._goal(), dtype=float)
         self._prev_action[...] = 0.0
+        self._drive_command[...] = 0.0
         self._steps = 0
         pos = np.asarray(self.sim.base_position())
         self._start_xy = pos[:2].copy()
@@ -555,23 +594,44 @@ class RoverEnv(gym.Env):
                       "info['diverged'] = True), the observation returned is the last finite "
                       "one and non-finite reward terms count 0", RuntimeWarning, stacklevel=4)
 
+    def command_from_wheels(self, wheels: np.ndarray) -> np.ndarray:
+        """The drive part of an action (its first :attr:`n_command` entries) that commands the
+        driven wheels ``wheels`` (action units, one per driven wheel): the same for
+        ``drive_interface="wheels"``; for ``"twist"`` (u, t) = (the mean over the wheels, the
+        right side's mean minus the left's), exact for equal commands per side."""
+        w = np.asarray(wheels, dtype=float).reshape(-1)
+        if w.shape != (self.n_drive,):
+            raise ValueError(f"wheels must have shape ({self.n_drive},), got {w.shape}")
+        if self.drive_interface == "wheels":
+            return w.copy()
+        right = self._turn_sign > 0
+        return np.array([float(w.mean()), float(w[right].mean() - w[~right].mean())])
+
     def _apply_action(self, a: np.ndarray) -> None:
-        drive = a[: self.n_drive]
+        drive = a[: self.n_command]
+        if self._command_step is not None:  # the drive's slew-rate limit, per control step
+            cmd, du = self._drive_command, self._command_step
+            drive = cmd + np.clip(drive - cmd, -du, du)
+        self._drive_command[...] = drive
+        if self.drive_interface == "twist":
+            drive = np.clip(drive[0] + 0.5 * drive[1] * self._turn_sign, -1.0, 1.0)
         if self.config["control"] == "speed":
             self.sim.set_wheel_commands(drive * self._omega_max)
         else:
             self.sim.set_wheel_commands(drive * self._torque_max)
-        ns = self.n_drive + self.n_steer
+        ns = self.n_command + self.n_steer
         if self.n_steer:
-            self.sim.set_steering(a[self.n_drive:ns] * self._steer_limit)
+            self.sim.set_steering(a[self.n_command:ns] * self._steer_limit)
         if self.n_slide:  # position targets, reached at the actuators' own rate limit
             self.sim.set_slides(a[ns:] * self._slide_limit)
 
     # ------------------------------------------------------------------ observation
     def _observation_size(self) -> int:
         n_w = len(self.rover_cfg.wheels)
-        n = (2 + 3 + 3 + self.n_drive + self.n_drive + (self.n_drive + self.n_steer + self.n_slide)
+        n = (2 + 3 + 3 + self.n_drive + self.n_drive + (self.n_command + self.n_steer + self.n_slide)
              + 2 + self.n_slide)
+        if self.config["command_rate_limit"] is not None:
+            n += self.n_command
         if self.config["observation"] == "privileged":
             n += 2 * n_w + 6
         return n
@@ -581,16 +641,20 @@ class RoverEnv(gym.Env):
 
         Keys: ``roll_pitch``, ``ang_vel``, ``lin_vel`` (body frame), ``wheel_speed`` (/ ω_nom),
         ``motor_current`` (/ I_max), ``prev_action``, ``goal``, and for a rover with wheelbase
-        slides (``mer_inch``) ``slide`` (their positions / stroke); with ``"privileged"`` also
+        slides (``mer_inch``) ``slide`` (their positions / stroke); with a
+        ``command_rate_limit`` ``drive_command`` (the driven wheels' commands after the limit,
+        in action units); with ``"privileged"`` also
         ``slip``, ``sinkage`` (/ r) and ``soil``; tasks may add keys (TractionControl:
         ``target_speed``).
         """
         nd, nw = self.n_drive, len(self.rover_cfg.wheels)
-        na = self.n_drive + self.n_steer + self.n_slide
+        na = self.n_command + self.n_steer + self.n_slide
         sizes = [("roll_pitch", 2), ("ang_vel", 3), ("lin_vel", 3), ("wheel_speed", nd),
                  ("motor_current", nd), ("prev_action", na), ("goal", 2)]
         if self.n_slide:
             sizes.append(("slide", self.n_slide))
+        if self.config["command_rate_limit"] is not None:
+            sizes.append(("drive_command", self.n_command))
         if self.config["observation"] == "privileged":
             sizes += [("slip", nw), ("sinkage", nw), ("soil", 6)]
         out, i = {}, 0
@@ -617,6 +681,8 @@ class RoverEnv(gym.Env):
         obs[g + 1] = m[1] * dx + m[4] * dy
         if self.n_slide:
             obs[idx["slide"]] = snap.slide_positions / self._slide_limit
+        if self._command_step is not None:
+            obs[idx["drive_command"]] = self._drive_command
         if self.config["observation"] == "privileged":
             s = sim.terrain.soil_at(pos[0], pos[1])
             obs[idx["slip"]] = snap.slip

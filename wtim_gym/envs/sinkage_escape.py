@@ -8,16 +8,23 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import OFF_TERRAIN_MARGIN, RoverEnv
-from wtim_gym.envs.config_checks import check_real, check_terrain_size
+from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, OFF_TERRAIN_MARGIN, RoverEnv
+from wtim_gym.envs.config_checks import (
+    check_mapping,
+    check_pair,
+    check_real,
+    check_terrain_size,
+)
 from wtim_gym.sim import portable
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import Soil
 
-__all__ = ["SinkageEscapeEnv"]
+__all__ = ["SinkageEscapeEnv", "SinkageEscapeV1Env"]
 
 # width of one band of the graded exit [m] (5 cells of the default 0.04 m grid)
 GRADE_BAND = 0.2
+# the trap's parameters a ``trap_ranges`` entry may draw per episode
+TRAP_RANGE_KEYS = ("trap_length", "trap_n1", "start_sinkage", "dig_rate")
 
 
 def blend_soils(a: Soil, b: Soil, f: float) -> Soil:
@@ -158,6 +165,7 @@ class SinkageEscapeEnv(RoverEnv):
             "terrain_spacing": 0.04,
             "tip_angle": 50.0,
             "settle_time": 1.0,
+            "trap_ranges": {},
             "reward": {"w_progress": 10.0, "w_energy": 1.0, "w_success": 10.0, "w_tip": 10.0},
         })
         return cfg
@@ -170,9 +178,26 @@ class SinkageEscapeEnv(RoverEnv):
         sx, _ = check_terrain_size(c)
         length = check_real(c, "trap_length", 0.5, 0.9 * sx, "m",
                             why=f" (0.9 x the terrain's length, terrain_size[0] = {sx:g} m)")
-        check_real(c, "exit_grade", 0.0, 0.5 * length, "m", why=" (half the trap_length)")
         check_real(c, "trap_n1", 0.0, 5.0)
         self._check_slip_sinkage("trap_n1", "trap_soil")
+        ranges = check_mapping(c, "trap_ranges", "of trap parameters to (lo, hi) ranges")
+        for k in ranges:
+            if k not in TRAP_RANGE_KEYS:
+                raise ValueError(f"trap_ranges.{k}: unknown trap parameter; valid: "
+                                 f"{', '.join(TRAP_RANGE_KEYS)}")
+        if "trap_length" in ranges:
+            lo, length = check_pair(c, "trap_ranges.trap_length", 0.5, 0.9 * sx, "m")
+        check_real(c, "exit_grade", 0.0, 0.5 * (ranges["trap_length"][0] if "trap_length"
+                                                in ranges else length), "m",
+                   why=" (half the (shortest) trap_length)")
+        if "trap_n1" in ranges:
+            n0 = self._soils["trap_soil"].n
+            check_pair(c, "trap_ranges.trap_n1", 0.0, MAX_SINKAGE_EXPONENT - n0,
+                       why=f" (n + n1 <= {MAX_SINKAGE_EXPONENT:g}, n = {n0:g} of trap_soil)")
+        if "start_sinkage" in ranges:
+            check_pair(c, "trap_ranges.start_sinkage", 0.0, 1.0, "wheel radii")
+        if "dig_rate" in ranges:
+            check_pair(c, "trap_ranges.dig_rate", 0.0, 1.0, "m/m")
         margin = check_real(c, "exit_margin", 0.0, math.inf, "m")
         room = 0.5 * (sx - length) - OFF_TERRAIN_MARGIN  # from the trap's end to the goal's limit
         if margin > room and room > 0.0:  # exit_margin too long for this terrain and trap
@@ -196,11 +221,29 @@ class SinkageEscapeEnv(RoverEnv):
         check_real(c, "settle_time", 0.0, 60.0, "s")
         self._check_memory()
 
+    def trap_parameters(self) -> dict[str, float]:
+        """This episode's trap: ``trap_length`` [m], ``trap_n1`` [-], ``start_sinkage`` [wheel
+        radii], ``dig_rate`` [m per m of slip travel] (the config's, or drawn from
+        ``trap_ranges`` at reset)."""
+        return dict(self._trap)
+
+    def _draw_trap(self) -> None:
+        c = self.config
+        self._trap = {"trap_length": float(c["trap_length"]), "trap_n1": float(c["trap_n1"]),
+                      "start_sinkage": float(c["start_sinkage"]),
+                      "dig_rate": float(c["memory"].get("dig_rate", SoilMemory().dig_rate))}
+        for k in TRAP_RANGE_KEYS:  # in this order, so that a seed draws the same trap
+            if k in c["trap_ranges"]:
+                lo, hi = c["trap_ranges"][k]
+                self._trap[k] = float(self.np_random.uniform(lo, hi))
+
     def _make_terrain(self) -> Terrain:
         c = self.config
+        self._draw_trap()
+        trap_par = self._trap
         firm = self._soils["firm_soil"]
         trap = self._soils["trap_soil"]
-        trap = dataclasses.replace(trap, n1=float(c["trap_n1"]))
+        trap = dataclasses.replace(trap, n1=trap_par["trap_n1"])
         firm, trap = self._randomised_soils([firm, trap])
         # soil 2: the trap soil without slip-sinkage, used only while the rover settles into its
         # start holes (wheels braked): at rest the slip ratio flips between +-1 with the
@@ -212,7 +255,7 @@ class SinkageEscapeEnv(RoverEnv):
         nx, ny = int(round(sx / h)) + 1, int(round(sy / h)) + 1
         x = (np.arange(nx) - 0.5 * (nx - 1)) * h
         smap = np.zeros((ny, nx), dtype=np.int32)
-        half = 0.5 * c["trap_length"]
+        half = 0.5 * trap_par["trap_length"]
         smap[:, np.abs(x) <= half] = 1
         # soils 3..: the graded exit, the last exit_grade m of the trench firming up towards the
         # firm soil in bands of GRADE_BAND m. With an abrupt edge the rover's own ruts (each
@@ -227,7 +270,8 @@ class SinkageEscapeEnv(RoverEnv):
             x0 = half - grade + k * grade / bands
             smap[:, (x > x0) & (x <= x0 + grade / bands) & (np.abs(x) <= half)] = 3 + k
         self._trap_x = (-half, half)
-        return Terrain(np.zeros((ny, nx)), h, soils, smap, memory=SoilMemory(**c["memory"]))
+        memory = SoilMemory(**{**c["memory"], "dig_rate": trap_par["dig_rate"]})
+        return Terrain(np.zeros((ny, nx)), h, soils, smap, memory=memory)
 
     def _start_pose(self) -> tuple[float, float, float]:
         return (0.0, 0.0, 0.0)
@@ -245,7 +289,8 @@ class SinkageEscapeEnv(RoverEnv):
         depth = []
         for ws, st in zip(self.rover_cfg.wheels, states, strict=True):
             r, b = ws.radius, ws.width
-            d = (c["start_sinkage"] + self.np_random.uniform(-1, 1) * c["start_sinkage_jitter"]) * r
+            d = (self._trap["start_sinkage"]
+                 + self.np_random.uniform(-1, 1) * c["start_sinkage_jitter"]) * r
             d = max(0.0, d)
             depth.append(d)
             cx, cy = st[0][0], st[0][1]
@@ -303,3 +348,50 @@ class SinkageEscapeEnv(RoverEnv):
             "tip": -w["w_tip"] if tipped else 0.0,
         }
         return terms, self._success or tipped
+
+
+class SinkageEscapeV1Env(SinkageEscapeEnv):
+    """Escape from a loose-sand trap that varies per episode (``wtim_gym/SinkageEscape-v1``).
+
+    The scenario, observation, reward and termination of :class:`SinkageEscapeEnv` (its
+    docstring is the specification), with three changes, each measured in
+    ``docs/benchmark.md`` ("SinkageEscape-v1"):
+
+    * **Action** ``Box(-1, 1, (2,))``: ``drive_interface="twist"``, a forward command u and a
+      turn command t; each wheel's speed command is clip(u ∓ t/2, −1, 1) · ω_nom (left −,
+      right +), as a skid-steer rover's velocity interface drives its two sides.
+    * **Slew-rate limit** ``command_rate_limit = 2`` per second on (u, t): from rest to full
+      command in 0.5 s. The observation gains ``drive_command`` (u, t after the limit, 2).
+    * **A trap drawn per episode** from ``trap_ranges`` (uniform, from the episode's seed):
+      trap_length [3, 9] m (so 2.5–5.5 m to the goal), trap_n1 [1.2, 2.0], start_sinkage
+      [0.05, 0.2] wheel radii; and a time limit of 170 steps (8.5 s at 20 Hz).
+
+    Why: with one command per wheel and no slew limit, PPO's per-step exploration noise on
+    four independent wheel commands spins and scrubs the wheels, and the policy never moves
+    (v0: 0 % success at 934k steps). With the twist interface and the slew limit the same
+    PPO learns the v0 trap in about 100k steps. The slew limit removes the spin-up at a step
+    command, through which the v0 trap held full throttle; v1's softer traps (n1 up to 2.0,
+    deeper starts) hold it again. No single constant command escapes them all within the
+    time limit: a slow one runs out of time on the long traps, a fast one digs in on the soft
+    ones; a slip-regulating controller starts slow and speeds up as it gains traction.
+
+    Config keys: :class:`SinkageEscapeEnv`'s, with the defaults above.
+
+    **Version History**
+
+    * v1: twist drive interface with a slew-rate limit, traps drawn per episode, 8.5 s time
+      limit.
+    * v0: per-wheel commands without a slew limit; one trap (trap_length 5 m, n1 1.2);
+      30 s time limit.
+    """
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg.update({
+            "drive_interface": "twist",
+            "command_rate_limit": 2.0,
+            "trap_ranges": {"trap_length": [3.0, 9.0], "trap_n1": [1.2, 2.0],
+                            "start_sinkage": [0.05, 0.2]},
+        })
+        return cfg
