@@ -334,3 +334,28 @@ def test_driving_torque_is_fitted_when_measured():
     assert res.stats["train"]["driving_torque"]["r2"] > 0.999
     assert res.parameters["a0"] == pytest.approx(TRUE["a0"], abs=1e-3)
     assert "model_driving_torque_Nm" in res.table[0]
+
+
+@pytest.mark.filterwarnings("ignore:.* is at its bound")
+@pytest.mark.parametrize(("name", "options", "acts"), [
+    # the side walls' shear is isotropic: Kr, Kw act under anisotropic Wong through them, and
+    # their compression ramp uses K under either shear law
+    ("Kr", ModelOptions(shear="anisotropic", shear_law="wong", side_walls=True), True),
+    ("Kr", ModelOptions(shear="anisotropic", shear_law="wong", side_walls=False), False),
+    ("K", ModelOptions(shear_law="wong", side_walls=True), True),
+    ("K", ModelOptions(shear_law="wong", side_walls=False), False),
+])
+def test_a_parameter_is_fittable_exactly_when_it_changes_the_model(name, options, acts):
+    soil = SOIL.replace(Kr=0.6, Kw=0.02, Krt=0.6, Kwt=0.02, Krl=0.6, Kwl=0.02)
+    data = cal.MeasuredData(_synthetic(betas=(0.0, 30.0)))
+    base, _ = cal.predict(data, soil, WHEEL, options)
+    moved, _ = cal.predict(data, soil.replace(**{name: 1.5 * getattr(soil, name)}), WHEEL,
+                           options)
+    changed = not np.allclose(base["lateral_force"], moved["lateral_force"], rtol=1e-6) or \
+        not np.allclose(base["drawbar_pull"], moved["drawbar_pull"], rtol=1e-6)
+    assert changed == acts
+    if acts:
+        cal.calibrate(data, soil, WHEEL, options, fit=(name,))
+    else:
+        with pytest.raises(cal.CalibrationError, match="only acts"):
+            cal.calibrate(data, soil, WHEEL, options, fit=(name,))

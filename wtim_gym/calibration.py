@@ -441,8 +441,10 @@ def _relevance(name: str, options: ModelOptions) -> str | None:
     lam_slip = (o.exit_angle == "lambda_slip", "exit_angle='lambda_slip'")
     aniso_janosi = (o.shear == "anisotropic" and o.shear_law == "janosi",
                     "shear='anisotropic', shear_law='janosi'")
-    iso_wong = (o.shear == "isotropic" and o.shear_law == "wong",
-                "shear='isotropic', shear_law='wong'")
+    # the side walls' shear (eqs. 37-42) is isotropic: under shear_law='wong' it uses Kr, Kw
+    # in either shear mode, and its compression ramp uses K under either law
+    iso_wong = (o.shear_law == "wong" and (o.shear == "isotropic" or o.side_walls),
+                "shear_law='wong' and shear='isotropic' or side_walls=True")
     aniso_wong = (o.shear == "anisotropic" and o.shear_law == "wong",
                   "shear='anisotropic', shear_law='wong'")
     reece = (o.pressure == "reece", "pressure='reece'")
@@ -454,7 +456,8 @@ def _relevance(name: str, options: ModelOptions) -> str | None:
         "Kt": aniso_janosi, "Kl": aniso_janosi,
         "Kr": iso_wong, "Kw": iso_wong,
         "Krt": aniso_wong, "Kwt": aniso_wong, "Krl": aniso_wong, "Kwl": aniso_wong,
-        "K": (o.shear_law == "janosi", "shear_law='janosi'"),
+        "K": (o.shear_law == "janosi" or o.side_walls,
+              "shear_law='janosi' or side_walls=True"),
         "kc_reece": reece, "kphi_reece": reece,
         "kc": bekker, "kphi": bekker,
         "gamma": (o.side_walls or o.pressure == "reece", "side_walls=True or pressure='reece'"),
