@@ -69,3 +69,25 @@ def test_the_ladder_holds_on_protocol_seeds():
     assert np.all(np.abs(scores["heuristic:slip"] - 100.0) < 5.0), scores
     assert np.all(scores["open_loop"] < 20.0) and np.all(scores["open_loop"] > -10.0), scores
     assert np.all(np.abs(scores["random"]) < 10.0), scores
+
+
+def test_v1_scores_on_the_first_ten_protocol_seeds():
+    """SinkageEscape-v1 draws a trap per episode, so single returns spread (the slip
+    controller's 81-121 on seeds 2000..2009); the means over ten seeds: slip 105, full
+    throttle 3.6, random 0.2. The bounds leave wide margins."""
+    from agents.evaluate import evaluate_policy, make_env, make_policy
+
+    env_id = "wtim_gym/SinkageEscape-v1"
+    env = make_env(env_id, {})
+    seeds = list(range(EVALUATION_SEEDS[0], EVALUATION_SEEDS[0] + 10))
+    try:
+        mean = {}
+        for spec in ("heuristic:slip", "open_loop", "random"):
+            res = evaluate_policy(env, make_policy(spec, env, seed=seeds[0]), seeds, record=False)
+            mean[spec] = float(np.mean(normalized_score(env_id, [e["return"] for e in
+                                                                 res["episodes"]])))
+    finally:
+        env.close()
+    assert 85.0 < mean["heuristic:slip"] < 125.0, mean
+    assert -5.0 < mean["open_loop"] < 25.0, mean
+    assert abs(mean["random"]) < 10.0, mean

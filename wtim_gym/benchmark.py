@@ -41,6 +41,7 @@ class ReferenceScores:
 #: per registered id, the protocol's anchors (docs/benchmark.md)
 REFERENCE_SCORES: dict[str, ReferenceScores] = {
     "wtim_gym/SinkageEscape-v0": ReferenceScores(-10.439, 43.420, "heuristic:slip"),
+    "wtim_gym/SinkageEscape-v1": ReferenceScores(-0.867, 49.072, "heuristic:slip"),
     "wtim_gym/SlopeTraversal-v0": ReferenceScores(-15.998, 13.308, "heuristic:slip"),
     "wtim_gym/TractionControl-v0": ReferenceScores(-62.494, -7.556, "heuristic:slip"),
 }

@@ -74,8 +74,10 @@ DEFAULT_DR_RANGES: dict[str, tuple[float, float]] = {
 }
 
 
-def merge_config(base: Mapping[str, Any], update: Mapping[str, Any] | None) -> dict[str, Any]:
-    """A deep copy of ``base`` updated recursively by ``update``; unknown keys are errors."""
+def merge_config(base: Mapping[str, Any], update: Mapping[str, Any] | None,
+                 open_keys: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A deep copy of ``base`` updated recursively by ``update``; unknown keys are errors, except
+    inside the mappings named in ``open_keys`` (whose keys the task validates itself)."""
     out = copy.deepcopy(dict(base))
     for key, value in (update or {}).items():
         if key not in out:
@@ -83,7 +85,7 @@ def merge_config(base: Mapping[str, Any], update: Mapping[str, Any] | None) -> d
         if isinstance(out[key], dict) and isinstance(value, Mapping):
             sub = out[key]
             for k in value:
-                if k not in sub and sub:
+                if k not in sub and sub and key not in open_keys:
                     raise ValueError(f"unknown config key {key}.{k!r}; valid: {sorted(sub)}")
             out[key] = {**sub, **copy.deepcopy(dict(value))}
         else:
@@ -244,6 +246,8 @@ class RoverEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    #: config mappings that may gain keys their default lacks (the task checks them)
+    OPEN_CONFIG_KEYS: tuple[str, ...] = ()
 
     # ------------------------------------------------------------------ configuration
     @classmethod
@@ -275,8 +279,8 @@ class RoverEnv(gym.Env):
         elif config is not None and not isinstance(config, Mapping):
             raise invalid("config", config, "None, a mapping of config keys, a name of "
                           "configs/envs or a path to an env YAML file")
-        cfg = merge_config(self.default_config(), config)
-        self.config = merge_config(cfg, kwargs)
+        cfg = merge_config(self.default_config(), config, self.OPEN_CONFIG_KEYS)
+        self.config = merge_config(cfg, kwargs, self.OPEN_CONFIG_KEYS)
         from wtim_gym.sim.rover_config import load_rover_config
 
         _check_rover(self.config["rover"])
@@ -628,8 +632,8 @@ class RoverEnv(gym.Env):
     # ------------------------------------------------------------------ observation
     def _observation_size(self) -> int:
         n_w = len(self.rover_cfg.wheels)
-        n = (2 + 3 + 3 + self.n_drive + self.n_drive + (self.n_command + self.n_steer + self.n_slide)
-             + 2 + self.n_slide)
+        n_act = self.n_command + self.n_steer + self.n_slide
+        n = 2 + 3 + 3 + self.n_drive + self.n_drive + n_act + 2 + self.n_slide
         if self.config["command_rate_limit"] is not None:
             n += self.n_command
         if self.config["observation"] == "privileged":

@@ -117,6 +117,13 @@ class SinkageEscapeEnv(RoverEnv):
     MER's upper 2 mm/m, for loose regolith — dig_slip0 0.2, max_dig 0.3 m, spoil_length 1,
     compaction False: the calibration's; True keeps the multi-pass compaction memory, with
     which the rear wheels run in the front ones' ruts instead of sinking again, not calibrated),
+    ``trap_ranges`` ({}: v0's one trap; v1 draws three of them): a mapping of trap parameters
+    to (lo, hi) ranges drawn uniformly per episode from its seed, in this order —
+    ``trap_length`` [m, within trap_length's range; the terrain and the exit_margin are
+    checked against hi, exit_grade against lo], ``trap_n1`` [0, 3 − n of trap_soil],
+    ``start_sinkage`` [0, 1] wheel radii, ``dig_rate`` [0, 1] m per metre of slip travel
+    (SoilMemory's); each drawn value replaces the key's own (``memory.dig_rate`` for
+    ``dig_rate``), and :meth:`trap_parameters` returns the episode's,
     ``terrain_size`` ((12, 6) m), ``terrain_spacing`` (0.04 m), ``tip_angle`` (50°),
     ``settle_time`` (1.0 s, wheels braked, on the trap soil with n1 = 0; the start holes are
     restored afterwards, so the rover starts at its static sinkage in the designed geometry).
@@ -145,6 +152,8 @@ class SinkageEscapeEnv(RoverEnv):
     are integrated at their limits since 4cb087a; before, the figures depended on the step:
     docs/environments.md "Physics time step").
     """
+
+    OPEN_CONFIG_KEYS = ("trap_ranges",)
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
