@@ -745,13 +745,15 @@ def test_standing_still_costs_little_and_stays_put():
 def test_other_rovers_step_in_every_env(env_id, rover):
     """Each rover of the simulation issue works in each task, in speed and torque control
     (physics_dt 4 ms: below the MER/UGV speed loops' stability limits)."""
+    # the twist interface of the v1 tasks is for skid-steer rovers: MER drives per wheel
+    per_wheel = {"drive_interface": "wheels"} if rover == "mer" else {}
     for control in ("speed", "torque"):
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)
-            env = _make(env_id, rover=rover, control=control, physics_dt=0.004)
+            env = _make(env_id, rover=rover, control=control, physics_dt=0.004, **per_wheel)
         try:
             u = env.unwrapped
-            assert env.action_space.shape == (u.n_drive + u.n_steer,)
+            assert env.action_space.shape == (u.n_command + u.n_steer,)
             if rover == "mer":
                 assert u.n_steer > 0
             obs, _ = env.reset(seed=0)

@@ -6,7 +6,9 @@ id                                        class                                 
 ``wtim_gym/SinkageEscape-v0``             :class:`.SinkageEscapeEnv`             600
 ``wtim_gym/SinkageEscape-v1``             :class:`.SinkageEscapeV1Env`           170
 ``wtim_gym/SlopeTraversal-v0``            :class:`.SlopeTraversalEnv`            600
+``wtim_gym/SlopeTraversal-v1``            :class:`.SlopeTraversalV1Env`          600
 ``wtim_gym/TractionControl-v0``           :class:`.TractionControlEnv`           1000
+``wtim_gym/TractionControl-v1``           :class:`.TractionControlV1Env`         1200
 ``wtim_gym/SinkageEscapeInching-v0``      :class:`.SinkageEscapeInchingEnv`      3600
 ========================================  =====================================  ==================
 
@@ -19,7 +21,10 @@ ENVS: dict[str, tuple[str, int]] = {
     "wtim_gym/SinkageEscape-v0": ("wtim_gym.envs.sinkage_escape:SinkageEscapeEnv", 600),
     "wtim_gym/SinkageEscape-v1": ("wtim_gym.envs.sinkage_escape:SinkageEscapeV1Env", 170),
     "wtim_gym/SlopeTraversal-v0": ("wtim_gym.envs.slope_traversal:SlopeTraversalEnv", 600),
+    "wtim_gym/SlopeTraversal-v1": ("wtim_gym.envs.slope_traversal:SlopeTraversalV1Env", 600),
     "wtim_gym/TractionControl-v0": ("wtim_gym.envs.traction_control:TractionControlEnv", 1000),
+    "wtim_gym/TractionControl-v1": ("wtim_gym.envs.traction_control:TractionControlV1Env",
+                                    1200),
     # MER with an actuated wheelbase (mer_inch) in a trap where full throttle digs in
     "wtim_gym/SinkageEscapeInching-v0": (
         "wtim_gym.envs.sinkage_escape_inching:SinkageEscapeInchingEnv", 3600),

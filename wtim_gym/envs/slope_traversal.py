@@ -12,7 +12,7 @@ from wtim_gym.envs.base import RoverEnv
 from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
-__all__ = ["SlopeTraversalEnv"]
+__all__ = ["SlopeTraversalEnv", "SlopeTraversalV1Env"]
 
 
 class SlopeTraversalEnv(RoverEnv):
@@ -183,3 +183,33 @@ class SlopeTraversalEnv(RoverEnv):
         info["slope"] = float(getattr(self, "slope", 0.0))
         info["failure"] = getattr(self, "failure", None)
         return info
+
+
+class SlopeTraversalV1Env(SlopeTraversalEnv):
+    """Energy-efficient slope traversal through the twist interface
+    (``wtim_gym/SlopeTraversal-v1``).
+
+    The scenario, observation, reward and termination of :class:`SlopeTraversalEnv` (its
+    docstring is the specification), with the action of ``SinkageEscape-v1``:
+    ``drive_interface="twist"``, ``Box(-1, 1, (2,))``, a forward command u and a turn command
+    t, each wheel's speed command clip(u ∓ t/2, −1, 1) · ω_nom (left −, right +), with the
+    slew-rate limit ``command_rate_limit = 2`` per second (observed as ``drive_command``).
+
+    Why: per-wheel commands with per-step exploration noise leave PPO unable to move
+    (docs/benchmark.md, SinkageEscape-v1). The slope itself is v0's: every controller reaches
+    the goal and they differ by a few per cent in energy per metre; the hillside task of the
+    roadmap is where route choices save energy.
+
+    Config keys: :class:`SlopeTraversalEnv`'s, with the defaults above.
+
+    **Version History**
+
+    * v1: the twist interface with a slew-rate limit.
+    * v0: per-wheel commands without a slew limit.
+    """
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg.update({"drive_interface": "twist", "command_rate_limit": 2.0})
+        return cfg

@@ -8,10 +8,10 @@ from typing import Any
 import numpy as np
 
 from wtim_gym.envs.base import RoverEnv
-from wtim_gym.envs.config_checks import check_real, check_terrain_grid
+from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 
-__all__ = ["TractionControlEnv"]
+__all__ = ["TractionControlEnv", "TractionControlV1Env"]
 
 
 class TractionControlEnv(RoverEnv):
@@ -64,6 +64,7 @@ class TractionControlEnv(RoverEnv):
             "strip_length": 4.0,
             "course_length": 24.0,
             "target_speed": 0.6,
+            "target_speed_range": None,
             "terrain_spacing": 0.05,
             "tip_angle": 50.0,
             "memory": {"dig_rate": 2e-3, "dig_slip0": 0.2, "max_dig": 0.3, "spoil_length": 1.0,
@@ -84,6 +85,9 @@ class TractionControlEnv(RoverEnv):
         check_real(c, "strip_length", 0.1, 1000.0, "m")
         check_real(c, "course_length", 0.0, 1000.0, "m", lo_open=True)
         check_real(c, "target_speed", 0.0, 5.0, "m/s", lo_open=True)
+        if c["target_speed_range"] is not None:
+            check_pair(c, "target_speed_range", 0.0, 5.0, "m/s", lo_open=True,
+                       why=" (or None: target_speed on every strip)")
         check_terrain_grid(c, float(c["course_length"]) + 6.0, 4.0)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         self._check_memory()
@@ -98,7 +102,17 @@ class TractionControlEnv(RoverEnv):
         return idx
 
     def _extra_observation(self, obs: np.ndarray) -> None:
-        obs[self._obs_slices["target_speed"]] = self.config["target_speed"]
+        obs[self._obs_slices["target_speed"]] = self.target_speed()
+
+    def target_speed(self) -> float:
+        """The target forward speed [m/s] where the base is now: ``target_speed``, or with a
+        ``target_speed_range`` the target of the strip under the base (drawn per strip at
+        reset; the first strip's before the course, the last one's beyond it)."""
+        if self._strip_targets is None:
+            return float(self.config["target_speed"])
+        x = self.sim.snapshot().position[0]
+        k = int((x + 3.0) // self.config["strip_length"])
+        return float(self._strip_targets[min(max(k, 0), len(self._strip_targets) - 1)])
 
     def _make_terrain(self) -> Terrain:
         c = self.config
@@ -112,6 +126,9 @@ class TractionControlEnv(RoverEnv):
         strip = np.clip(((x + 3.0) // c["strip_length"]).astype(int), 0, n_strips - 1)
         smap = np.repeat(order[strip][None, :], ny, axis=0).astype(np.int32)
         self.strip_soils = [soils[i].name for i in order]
+        rng_range = c["target_speed_range"]
+        self._strip_targets = (None if rng_range is None else
+                               self.np_random.uniform(rng_range[0], rng_range[1], n_strips))
         return Terrain(np.zeros((ny, nx)), h, soils, smap, origin=(-3.0, -2.0),
                        memory=SoilMemory(**c["memory"]))
 
@@ -137,10 +154,58 @@ class TractionControlEnv(RoverEnv):
                          and not step["off_terrain"])
         mg = self.rover_cfg.mass * sim.gravity
         terms = {
-            "speed": -w["w_speed"] * (vx - c["target_speed"]) ** 2 / c["control_rate"],
+            "speed": -w["w_speed"] * (vx - self.target_speed()) ** 2 / c["control_rate"],
             "slip": -w["w_slip"] * float(np.mean(slip ** 2)) / c["control_rate"],
             "energy": -w["w_energy"] * step["energy"] / mg,
             "success": w["w_success"] if self._success else 0.0,
             "tip": -w["w_tip"] if tipped else 0.0,
         }
         return terms, self._success or tipped
+
+
+class TractionControlV1Env(TractionControlEnv):
+    """Traction control with a target speed per strip (``wtim_gym/TractionControl-v1``).
+
+    The course, observation, reward and termination of :class:`TractionControlEnv` (its
+    docstring is the specification), with these changes:
+
+    * **Action** ``Box(-1, 1, (2,))``: ``control="speed"`` and ``drive_interface="twist"``, a
+      forward command u and a turn command t; each wheel's speed command is
+      clip(u ∓ t/2, −1, 1) · ω_nom (left −, right +), with the slew-rate limit
+      ``command_rate_limit = 2`` per second (observed as ``drive_command``).
+    * **A target speed per strip**, drawn at reset uniformly from ``target_speed_range`` =
+      [0.3, 0.9] m/s; the observation's ``target_speed`` is the target of the strip under the
+      base, and the ``speed`` reward term compares with it. The course is 16 m (four 4 m
+      strips) and the time limit 1200 steps (60 s at 20 Hz): at 0.3 m/s on every strip the
+      course takes 53 s.
+    * **Reward weight** ``w_speed = 20`` (v0: 1): with 1 the energy term, nearly the same for
+      every controller that finishes (175–180 J/m), decided the return, and a constant
+      command outscored the slip controller; with 20 the tracking error does.
+
+    Why: with per-wheel torque commands and one target speed for the whole course, full
+    throttle scored 96 on the normalized scale (v0): the task left no room above a fixed
+    command. With a target that changes along the course no constant command tracks it.
+
+    Config keys: :class:`TractionControlEnv`'s, with the defaults above;
+    ``target_speed_range`` (None in v0: ``target_speed`` on every strip) two reals in
+    (0, 5] m/s, lo <= hi.
+
+    **Version History**
+
+    * v1: speed control through the twist interface with a slew-rate limit, a target speed
+      per strip, a 16 m course, 60 s time limit, w_speed 20.
+    * v0: per-wheel torque commands, one target speed, 24 m, 50 s.
+    """
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg.update({
+            "control": "speed",
+            "drive_interface": "twist",
+            "command_rate_limit": 2.0,
+            "course_length": 16.0,
+            "target_speed_range": [0.3, 0.9],
+            "reward": {**cfg["reward"], "w_speed": 20.0},
+        })
+        return cfg

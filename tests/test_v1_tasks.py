@@ -1,4 +1,4 @@
-"""SinkageEscape-v1 (issue 17): the twist drive interface, the command slew-rate limit, the traps
+"""The v1 tasks (issue 17): the twist drive interface, the command slew-rate limit, the traps
 drawn per episode, and the ladder that keeps the benchmark honest (full throttle fails, the slip
 controller escapes, no constant command escapes every trap).
 
@@ -132,3 +132,44 @@ def test_the_ladder_closed_loop_escapes_and_no_constant_command_escapes_them_all
     assert _successes(env, "naive") <= 3
     for value in (0.3, 0.55, 0.8):
         assert _successes(env, "constant", value=value) <= 8, value
+
+
+# ---------------------------------------------------------------------------- the other v1 tasks
+@pytest.mark.parametrize("env_id", ["wtim_gym/SlopeTraversal-v1", "wtim_gym/TractionControl-v1"])
+def test_the_other_v1_tasks_take_twist_commands_with_the_slew_limit(env_id):
+    e = gym.make(env_id)
+    u = e.unwrapped
+    assert e.action_space.shape == (2,)
+    assert u.config["drive_interface"] == "twist" and u.config["command_rate_limit"] == 2.0
+    assert u.config["control"] == "speed"
+    e.close()
+
+
+def test_traction_control_v1_targets_change_from_strip_to_strip():
+    e = gym.make("wtim_gym/TractionControl-v1", command_rate_limit=None)
+    u = e.unwrapped
+    idx = u.obs_index()["target_speed"]
+    obs, _ = e.reset(seed=3)
+    lo, hi = u.config["target_speed_range"]
+    seen = [float(obs[idx][0])]
+    for _ in range(400):  # full command: about 8 m, past the first two strips (4 m each)
+        obs, reward, term, trunc, info = e.step(np.array([1.0, 0.0], dtype=np.float32))
+        seen.append(float(obs[idx][0]))
+        # the speed term compares the body's forward speed with the strip's target
+        assert info["reward_speed"] <= 0.0
+        if term or trunc:
+            break
+    assert all(lo <= v <= hi for v in seen)
+    assert len(set(seen)) >= 2
+    e.close()
+    v0 = gym.make("wtim_gym/TractionControl-v0")
+    obs, _ = v0.reset(seed=3)
+    assert obs[v0.unwrapped.obs_index()["target_speed"]][0] == 0.6
+    v0.close()
+
+
+def test_traction_control_v1_bad_target_range_names_the_key():
+    with pytest.raises(ValueError, match="target_speed_range"):
+        gym.make("wtim_gym/TractionControl-v1", target_speed_range=[0.9, 0.3])
+    with pytest.raises(ValueError, match="target_speed_range"):
+        gym.make("wtim_gym/TractionControl-v1", target_speed_range=[0.0, 0.5])
