@@ -140,6 +140,21 @@ class ConstantPolicy:
         return self.action.copy()
 
 
+def _sb3_algorithm(path: Path):
+    """SB3's algorithm class of a saved model: SAC if its policy class is SAC's, else PPO."""
+    import zipfile
+
+    from stable_baselines3 import PPO, SAC
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        module = str(data.get("policy_class", {}).get("__module__", ""))
+    except (zipfile.BadZipFile, KeyError, ValueError) as exc:
+        raise ValueError(f"{path}: not a stable-baselines3 model ({exc})") from None
+    return SAC if ".sac." in module else PPO
+
+
 class SB3Policy:
     """A stable-baselines3 model as ``act(obs, info)``: observations are normalised with the
     saved VecNormalize statistics (if any) before ``model.predict``."""
@@ -153,14 +168,13 @@ class SB3Policy:
     @classmethod
     def load(cls, path: str | Path, vecnormalize: str | Path | None = None,
              deterministic: bool = True) -> SB3Policy:
-        from stable_baselines3 import PPO
-
+        """A PPO or SAC model (which one: read from the zip's policy class)."""
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"no trained model at {path}")
         if vecnormalize and not Path(vecnormalize).is_file():
             raise FileNotFoundError(f"no VecNormalize statistics at {vecnormalize}")
-        model = PPO.load(path, device="cpu")
+        model = _sb3_algorithm(path).load(path, device="cpu")
         norm = None
         cand = [Path(vecnormalize)] if vecnormalize else [
             path.with_name(path.stem + "_vecnormalize.pkl"),
@@ -587,14 +601,16 @@ def merge_results(paths: Sequence[str | Path], pool: Sequence[str] = ()) -> tupl
 # ---------------------------------------------------------------------------------- CLI
 def parse_policy_spec(spec: str) -> tuple[str, str]:
     """(label, spec) of a ``--policy`` argument: ``LABEL=SPEC``, a model ``.zip`` (labelled
-    ``ppo:<folder>/<stem>``) or a plain spec (its own label)."""
+    ``ppo:<folder>/<stem>`` or ``sac:...`` by its algorithm) or a plain spec (its own
+    label)."""
     head = spec.split("=", 1)[0]
     if "=" in spec and ":" not in head and not Path(spec).exists():  # label=spec
         label, s = spec.split("=", 1)
         return label, s
     if spec.endswith(".zip"):
         p = Path(spec)
-        return f"ppo:{p.parent.name}/{p.stem}", spec
+        kind = _sb3_algorithm(p).__name__.lower() if p.is_file() else "model"
+        return f"{kind}:{p.parent.name}/{p.stem}", spec
     return spec, spec
 
 

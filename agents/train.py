@@ -1,4 +1,4 @@
-"""Train PPO (stable-baselines3) on a wtim_gym environment.
+"""Train PPO or SAC (stable-baselines3) on a wtim_gym environment.
 
 ::
 
@@ -21,6 +21,9 @@ periodic evaluation: success rate, then lower energy per metre, then return), ``
 ``eval/evaluations.json`` (periodic evaluations with the env's own metrics), ``tb/``
 (TensorBoard: ``tensorboard --logdir runs``), ``config.json`` (resolved hyperparameters, command
 line, git commit, versions), ``train_summary.json`` (wall time, env steps/s).
+
+``--algo sac`` trains SAC with a ``configs/sac/*.yaml`` file (the same format; SAC's keyword
+arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 does).
 
 Evaluate a result with ``python -m agents.evaluate --env ... --policy <out>/final_model.zip``.
 """
@@ -46,6 +49,7 @@ __all__ = ["EnvMetricsEvalCallback", "load_hyperparams", "preprocess_hyperparams
 ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "monitor_kwargs", "policy",
             "policy_kwargs", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback")
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
+ALGORITHMS = ("ppo", "sac")
 
 
 # ---------------------------------------------------------------------------------- config
@@ -82,9 +86,9 @@ def preprocess_hyperparams(hp: dict[str, Any]) -> dict[str, Any]:
 
     Returns a dict with ``n_envs``, ``n_timesteps``, ``normalize`` (None or VecNormalize
     kwargs), ``env_kwargs``, ``monitor_kwargs``, ``wrapper`` (the ``env_wrapper`` entry as
-    ``(class name, kwargs)`` of :data:`agents.wrappers.WRAPPERS`, or None) and ``ppo`` (PPO
-    constructor kwargs, with ``policy``; schedules and ``policy_kwargs`` converted as rl_zoo3
-    does).
+    ``(class name, kwargs)`` of :data:`agents.wrappers.WRAPPERS`, or None) and ``ppo`` (the
+    algorithm's constructor kwargs, PPO's or SAC's, with ``policy``; schedules and
+    ``policy_kwargs`` converted as rl_zoo3 does).
     """
     from agents.wrappers import wrapper_spec
 
@@ -226,20 +230,25 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
           total_timesteps: int | None = None, n_envs: int | None = None,
           vec_env: str = "dummy", eval_freq: int = 10_000, eval_episodes: int = 5,
           eval_seed: int = 10_000, checkpoint_freq: int = 25_000, progress_bar: bool = True,
-          overrides: dict[str, Any] | None = None, verbose: int = 0) -> dict[str, Any]:
-    """Train PPO; returns the summary written to ``<out>/train_summary.json``.
+          overrides: dict[str, Any] | None = None, verbose: int = 0,
+          algo: str = "ppo") -> dict[str, Any]:
+    """Train PPO (``algo="ppo"``) or SAC (``"sac"``); returns the summary written to
+    ``<out>/train_summary.json``.
 
     ``config`` is a YAML path (rl_zoo3 format) or an already-loaded hyperparameter dict;
     ``overrides`` updates the hyperparameters (e.g. ``{"n_steps": 64}``). ``eval_freq`` and
     ``checkpoint_freq`` count total env steps (all envs); 0 disables them.
     """
     import torch
-    from stable_baselines3 import PPO
+    from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
     from agents.evaluate import MONITOR_INFO_KEYS, git_commit
 
+    if algo not in ALGORITHMS:
+        raise ValueError(f"algo = {algo!r} is invalid: must be one of {', '.join(ALGORITHMS)}")
+    algo_cls = {"ppo": PPO, "sac": SAC}[algo]
     torch.set_num_threads(1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -262,9 +271,10 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         venv = VecNormalize(venv, **hp["normalize"])
     ppo_kwargs = dict(hp["ppo"])
     policy = ppo_kwargs.pop("policy")
-    model = PPO(policy, venv, seed=seed, verbose=verbose, device="cpu",
-                tensorboard_log=str(out / "tb"), **ppo_kwargs)
-    meta = {"env_id": env_id, "seed": seed, "total_timesteps": steps, "n_envs": n_envs,
+    model = algo_cls(policy, venv, seed=seed, verbose=verbose, device="cpu",
+                     tensorboard_log=str(out / "tb"), **ppo_kwargs)
+    meta = {"env_id": env_id, "algo": algo, "seed": seed, "total_timesteps": steps,
+            "n_envs": n_envs,
             "vec_env": vec_env, "hyperparams": jsonable(_jsonable_hp(raw)),
             "config": str(config) if not isinstance(config, dict) else None,
             "argv": sys.argv, "git_commit": git_commit(),
@@ -279,11 +289,11 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         callbacks.append(eval_cb)
     if checkpoint_freq > 0:
         callbacks.append(CheckpointCallback(max(checkpoint_freq // n_envs, 1),
-                                            str(out / "checkpoints"), name_prefix="ppo",
+                                            str(out / "checkpoints"), name_prefix=algo,
                                             save_vecnormalize=True))
     t0 = time.time()
     model.learn(steps, callback=CallbackList(callbacks), progress_bar=progress_bar,
-                tb_log_name="ppo")
+                tb_log_name=algo)
     wall = time.time() - t0
     if eval_cb is not None and (not eval_cb.history
                                 or eval_cb.history[-1]["timesteps"] != model.num_timesteps):
@@ -293,7 +303,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     if vn is not None:
         vn.save(str(out / "vecnormalize.pkl"))
     venv.close()
-    summary = {"env_id": env_id, "seed": seed, "timesteps": int(model.num_timesteps),
+    summary = {"env_id": env_id, "algo": algo, "seed": seed, "timesteps": int(model.num_timesteps),
                "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
                "final_eval": eval_cb.history[-1] if eval_cb and eval_cb.history else None,
                "git_commit": meta["git_commit"]}
@@ -320,7 +330,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split(
         "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", required=True, help="environment id")
-    ap.add_argument("--config", required=True, help="configs/ppo/<env>.yaml (rl_zoo3 format)")
+    ap.add_argument("--config", required=True,
+                    help="configs/ppo/<env>.yaml or configs/sac/<env>.yaml (rl_zoo3 format)")
+    ap.add_argument("--algo", choices=ALGORITHMS, default="ppo")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--total-timesteps", type=positive_int, default=None,
                     help="default: the config's n_timesteps")
@@ -355,7 +367,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                     checkpoint_freq=args.checkpoint_freq,
                     progress_bar=not args.no_progress_bar, overrides=overrides,
-                    verbose=args.verbose)
+                    verbose=args.verbose, algo=args.algo)
     print(json.dumps(jsonable(summary), indent=1))
     return 0
 

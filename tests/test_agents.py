@@ -13,6 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PPO_CONFIGS = sorted((ROOT / "configs" / "ppo").glob("*.yaml"))
+SAC_CONFIGS = sorted((ROOT / "configs" / "sac").glob("*.yaml"))
 SHORT = {"max_episode_steps": 25}
 
 
@@ -272,3 +273,64 @@ def test_a_hyperparameter_file_that_gives_a_key_twice_is_refused(tmp_path):
     path.write_text("- a list\n")
     with pytest.raises(ValueError, match="mapping"):
         load_hyperparams(path, "wtim_gym/SinkageEscape-v0")
+
+
+# ---------------------------------------------------------------------------------- SAC
+@pytest.mark.parametrize("path", SAC_CONFIGS, ids=lambda p: p.stem)
+def test_sac_config_parses_and_rl_zoo3_accepts_it(path, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    import yaml
+    from stable_baselines3 import SAC
+
+    from agents.train import load_hyperparams, preprocess_hyperparams
+    from wtim_gym.envs import ENVS
+
+    (env_id,) = yaml.safe_load(path.read_text())
+    assert env_id in ENVS
+    proc = preprocess_hyperparams(load_hyperparams(path, env_id))
+    assert not set(proc["ppo"]) - set(inspect.signature(SAC.__init__).parameters)
+    pytest.importorskip("rl_zoo3")
+    import argparse
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    import wtim_gym  # noqa: F401
+
+    em = ExperimentManager(argparse.Namespace(), "sac", env_id, str(tmp_path), config=str(path),
+                           verbose=0)
+    hp, _ = em.read_hyperparameters()
+    hp, *_ = em._preprocess_hyperparams(hp)
+    assert set(hp) <= set(inspect.signature(SAC.__init__).parameters)
+
+
+def test_sac_smoke_trains_and_evaluates_as_sac(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import SAC
+
+    from agents.evaluate import SB3Policy, evaluate_policy, make_env, parse_policy_spec
+    from agents.train import load_hyperparams, train
+
+    env_id = "wtim_gym/SinkageEscape-v1"
+    hp = load_hyperparams(ROOT / "configs" / "sac" / "sinkage_escape_v1.yaml", env_id)
+    hp.update(learning_starts=100, buffer_size=2000, env_kwargs=SHORT)
+    summary = train(env_id, hp, tmp_path, seed=0, total_timesteps=400, n_envs=2, eval_freq=0,
+                    checkpoint_freq=0, progress_bar=False, algo="sac")
+    assert summary["algo"] == "sac" and summary["timesteps"] >= 400
+    model = tmp_path / "final_model.zip"
+    pol = SB3Policy.load(model)
+    assert isinstance(pol.model, SAC)
+    assert parse_policy_spec(str(model))[0] == f"sac:{tmp_path.name}/final_model"
+    env = make_env(env_id, SHORT)
+    try:
+        a = evaluate_policy(env, pol, [2000], record=False)["episodes"][0]
+        b = evaluate_policy(env, SB3Policy.load(model), [2000], record=False)["episodes"][0]
+    finally:
+        env.close()
+    assert a["return"] == b["return"]  # deterministic actions
+
+
+def test_train_refuses_an_unknown_algorithm(tmp_path):
+    from agents.train import train
+
+    with pytest.raises(ValueError, match="algo = 'dqn' is invalid"):
+        train("wtim_gym/SinkageEscape-v1", {"n_timesteps": 10}, tmp_path, algo="dqn")
