@@ -334,3 +334,24 @@ def test_train_refuses_an_unknown_algorithm(tmp_path):
 
     with pytest.raises(ValueError, match="algo = 'dqn' is invalid"):
         train("wtim_gym/SinkageEscape-v1", {"n_timesteps": 10}, tmp_path, algo="dqn")
+
+
+@pytest.mark.parametrize("path", [p for p in PRETRAINED if "first_episodes" in json.loads(
+    p.with_suffix(".json").read_text()).get("evaluation_100", {})], ids=lambda p: p.stem)
+def test_pretrained_model_reproduces_its_recorded_episodes(path):
+    """A shipped model run as its .json says (``agents.evaluate``, deterministic, the protocol's
+    seeds) reaches the recorded outcome on the first protocol seeds, and its returns agree to
+    2 % (a change of the trajectories' last bits moves them far less; docs/reproducibility.md)."""
+    pytest.importorskip("stable_baselines3")
+    from agents.evaluate import make_env, make_policy, run_episode
+
+    meta = json.loads(path.with_suffix(".json").read_text())
+    env = make_env(meta["env_id"], {})
+    pol = make_policy(str(path), env)
+    try:
+        for rec in meta["evaluation_100"]["first_episodes"][:3]:
+            got = run_episode(env, pol, rec["seed"], record=False)
+            assert got["success"] == rec["success"], rec
+            assert got["return"] == pytest.approx(rec["return"], rel=0.02, abs=0.5), rec
+    finally:
+        env.close()

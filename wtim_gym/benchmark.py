@@ -11,8 +11,9 @@ task's reference controller under the evaluation protocol of docs/benchmark.md:
 
 A score compares returns of that protocol only: another config (rover, reward weights, domain
 randomisation) changes the returns and needs its own reference. The constants were measured with
-``python -m agents.perturbation``; how much they move under a 1e-12 perturbation of the start
-pose is in docs/benchmark.md and docs/reproducibility.md.
+``python -m agents.perturbation`` (v0) and ``python -m agents.evaluate`` (v1) on those seeds;
+docs/benchmark.md has the commands, and how much the v0 anchors move under a 1e-12
+perturbation of the start pose.
 """
 
 from __future__ import annotations
@@ -43,7 +44,9 @@ REFERENCE_SCORES: dict[str, ReferenceScores] = {
     "wtim_gym/SinkageEscape-v0": ReferenceScores(-10.439, 43.420, "heuristic:slip"),
     "wtim_gym/SinkageEscape-v1": ReferenceScores(-0.867, 49.072, "heuristic:slip"),
     "wtim_gym/SlopeTraversal-v0": ReferenceScores(-15.998, 13.308, "heuristic:slip"),
+    "wtim_gym/SlopeTraversal-v1": ReferenceScores(-11.436, 13.308, "heuristic:slip"),
     "wtim_gym/TractionControl-v0": ReferenceScores(-62.494, -7.556, "heuristic:slip"),
+    "wtim_gym/TractionControl-v1": ReferenceScores(-554.700, -17.310, "heuristic:slip"),
 }
 
 
