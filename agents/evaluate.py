@@ -530,7 +530,9 @@ def plot_learning_curves(run_dirs: Sequence[str | Path], path: Path, title: str 
                          baselines: dict[str, dict[str, float]] | None = None,
                          smooth: int = 10) -> Path:
     """Training episode return (smoothed, per run) and the periodic evaluations' success rate,
-    distance made good and energy per metre made good (Σ E / Σ d) vs env steps.
+    distance made good and energy per metre made good (Σ E / Σ d) vs env steps, with the wall
+    time on a top axis (the runs' mean ``steps_per_s`` from ``train_summary.json``, when they
+    have one).
 
     ``baselines`` maps a label to reference values (keys ``return``, ``success_rate``,
     ``distance_made_good``, ``energy_per_metre_all``) drawn as dashed lines."""
@@ -562,9 +564,22 @@ def plot_learning_curves(run_dirs: Sequence[str | Path], path: Path, title: str 
     axes[2].set_ylabel("eval distance made good [m]")
     axes[3].set_ylabel("eval energy / metre made good [J/m]")
     axes[3].set_yscale("log")
+    rates = []
+    for rd in run_dirs:
+        f = Path(rd) / "train_summary.json"
+        if f.is_file():
+            sps = json.loads(f.read_text()).get("steps_per_s")
+            if isinstance(sps, int | float) and sps > 0:
+                rates.append(float(sps))
+    rate = float(np.mean(rates)) if rates else None
     for ax in axes:
         ax.set_xlabel("env steps")
         ax.grid(alpha=0.3)
+        if rate is not None:
+            top = ax.secondary_xaxis("top", functions=(lambda n, r=rate: n / r / 60.0,
+                                                       lambda m, r=rate: m * 60.0 * r))
+            top.set_xlabel("wall time [min]", fontsize=7)
+            top.tick_params(labelsize=7)
     axes[0].legend(fontsize=6, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
