@@ -143,14 +143,10 @@ class SinkageEscapeEnv(RoverEnv):
     bool); ``reward`` a mapping of ``w_progress``, ``w_energy``, ``w_success``, ``w_tip`` to
     reals in [−1e6, 1e6].
 
-    **Calibration** (``docs/environments.md``, commit 4cb087a, Husky, 20 Hz, seeds 0..23):
-    full throttle spins the wheels (mean slip 1.0), the sinkage reaches 0.136 m and the rover
-    makes 0.08 m in 30 s (0 % success; random and push-roll 0 % too); the slip-regulated
-    controller of ``agents.heuristics`` (slip target 0.3, creep floor 0.2 m/s) escapes in every
-    episode, in 4.9 s at 197 J/m. Converged in the step: the same from ``physics_dt`` = 0.625
-    to 6.25 ms (the belly's shear is a state stepped implicitly since d63a030, saturated motors
-    are integrated at their limits since 4cb087a; before, the figures depended on the step:
-    docs/environments.md "Physics time step").
+    **Calibration** (Husky, 20 Hz): full throttle spins the wheels and digs in (0 % success;
+    random 0 % too); the slip-regulating controller of ``agents.heuristics`` escapes in every
+    episode; the figures are converged in the physics step from 0.625 to 6.25 ms. The
+    measurements and their history: ``docs/environments.md``.
     """
 
     OPEN_CONFIG_KEYS = ("trap_ranges",)
