@@ -93,6 +93,10 @@ def test_bad_v1_keys_name_the_key(kwargs, match):
 
 
 def test_traps_are_drawn_from_the_seed_within_their_ranges(env):
+    fresh = gym.make(V1)
+    with pytest.raises(gym.error.ResetNeeded):
+        fresh.unwrapped.trap_parameters()
+    fresh.close()
     u = env.unwrapped
     ranges = u.config["trap_ranges"]
     draws = {}

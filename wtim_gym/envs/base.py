@@ -187,10 +187,11 @@ class RoverEnv(gym.Env):
     render_width/height   320 / 240               integer in [16, 4096] [px]: rgb_array frame
                                                   size
     command_rate_limit    None                    None or real in (0, 1000] [1/s]: the drive
-                                                  controller's slew-rate limit on each driven
-                                                  wheel's command, in action units per second
-                                                  (from rest to full command in 1/limit s; as
-                                                  the acceleration limits of ROS's
+                                                  controller's slew-rate limit on each drive
+                                                  command (per wheel, or u and t of "twist"),
+                                                  in action units per second (from rest to
+                                                  full command in 1/limit s; as the
+                                                  acceleration limits of ROS's
                                                   diff_drive_controller); observed as
                                                   ``drive_command``. None: the command is the
                                                   action at once
@@ -646,8 +647,8 @@ class RoverEnv(gym.Env):
         Keys: ``roll_pitch``, ``ang_vel``, ``lin_vel`` (body frame), ``wheel_speed`` (/ ω_nom),
         ``motor_current`` (/ I_max), ``prev_action``, ``goal``, and for a rover with wheelbase
         slides (``mer_inch``) ``slide`` (their positions / stroke); with a
-        ``command_rate_limit`` ``drive_command`` (the driven wheels' commands after the limit,
-        in action units); with ``"privileged"`` also
+        ``command_rate_limit`` ``drive_command`` (the drive commands after the limit, in action
+        units: one per driven wheel, or u and t of ``"twist"``); with ``"privileged"`` also
         ``slip``, ``sinkage`` (/ r) and ``soil``; tasks may add keys (TractionControl:
         ``target_speed``).
         """

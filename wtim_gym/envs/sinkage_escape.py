@@ -229,7 +229,12 @@ class SinkageEscapeEnv(RoverEnv):
     def trap_parameters(self) -> dict[str, float]:
         """This episode's trap: ``trap_length`` [m], ``trap_n1`` [-], ``start_sinkage`` [wheel
         radii], ``dig_rate`` [m per m of slip travel] (the config's, or drawn from
-        ``trap_ranges`` at reset)."""
+        ``trap_ranges`` at reset). Raises ``gymnasium.error.ResetNeeded`` before the first
+        reset."""
+        if not hasattr(self, "_trap"):
+            import gymnasium
+
+            raise gymnasium.error.ResetNeeded("call reset() first: the trap is drawn at reset")
         return dict(self._trap)
 
     def _draw_trap(self) -> None:

@@ -40,7 +40,9 @@ class TractionControlEnv(RoverEnv):
 
     **Task config keys**: ``soils`` (["wong_lete_sand", "wong_dry_sand", "paper_table3_fjs1",
     "lunar_nominal"]), ``strip_length`` (4.0 m), ``course_length`` (24.0 m), ``target_speed``
-    (0.6 m/s), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
+    (0.6 m/s), ``target_speed_range`` (None; [lo, hi] m/s draws a target per strip at reset, the
+    observation and the ``speed`` term then use the target of the strip under the base;
+    :meth:`target_speed`), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
     fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m, spoil_length 1;
     ``compaction`` False: the calibration's, True keeps the multi-pass compaction memory).
     Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the key, an
@@ -48,7 +50,8 @@ class TractionControlEnv(RoverEnv):
     tuple) of :class:`~wtim_gym.terramechanics.Soil` objects, names of ``configs/soils`` or
     paths to soil YAML files (loaded at construction; an unknown name is a
     ``ConfigNotFoundError`` listing the names); reals: ``strip_length`` [0.1, 1000] m,
-    ``course_length`` (0, 1000] m, ``target_speed`` (0, 5] m/s, ``terrain_spacing``
+    ``course_length`` (0, 1000] m, ``target_speed`` (0, 5] m/s, ``target_speed_range`` None or
+    two reals in (0, 5] m/s with lo <= hi, ``terrain_spacing``
     (0.005, 0.5] m and at most 4e6 samples, ``tip_angle`` (0, 180]; ``memory`` a mapping of
     :class:`~wtim_gym.sim.terrain.SoilMemory` fields (reals in SoilMemory's ranges,
     ``compaction`` a bool); ``reward`` a mapping of ``w_speed``, ``w_slip``, ``w_energy``,
