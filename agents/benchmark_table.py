@@ -183,9 +183,10 @@ def format_table(table: dict[str, Any], reference: str) -> str:
     return "\n".join(lines)
 
 
-def plot_profiles(scores: dict[str, Any], path: Path) -> Path:
+def plot_profiles(scores: dict[str, Any], path: Path,
+                  controllers: Sequence[str] | None = None) -> Path:
     """Performance profiles (fraction of episodes with a normalized score > τ), one panel per
-    env."""
+    env; ``controllers``: the ones to draw (default: all)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,10 +199,10 @@ def plot_profiles(scores: dict[str, Any], path: Path) -> Path:
     for ax, env_id in zip(axes[0], envs, strict=True):
         table = scores[env_id]
         sd = {name: np.array([[e["score"]] for eps in entry["runs"].values() for e in eps])
-              for name, entry in table.items()}
+              for name, entry in table.items() if controllers is None or name in controllers}
         prof, _ = rly.create_performance_profile(sd, taus)
-        for name, y in prof.items():
-            ax.plot(taus, y, label=name)
+        for k, (name, y) in enumerate(prof.items()):
+            ax.plot(taus, y, label=name, ls=("-", "--", ":", "-.")[k // 10 % 4])
         ax.set_xlabel("normalized score τ (random 0, reference 100)")
         ax.set_ylabel("fraction of episodes > τ")
         ax.set_title(env_id, fontsize=9)
@@ -225,6 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="bootstrap seed")
     ap.add_argument("--reps", type=positive_int, default=BOOTSTRAP_REPS,
                     help="bootstrap resamples per interval")
+    ap.add_argument("--plot", default=None,
+                    help="comma-separated controllers to draw in the profiles (default: all)")
     ap.add_argument("--out", required=True, help="output folder")
     return run(ap, _run, argv)
 
@@ -237,7 +240,13 @@ def _run(args: argparse.Namespace) -> int:
     md = format_table(table, args.reference)
     (out / "table.md").write_text(md)
     (out / "table.json").write_text(json.dumps(jsonable(table), indent=1))
-    plot_profiles(scores, out / "performance_profile.png")
+    names = [n.strip() for n in args.plot.split(",")] if args.plot else None
+    if names:
+        known = {n for table in scores.values() for n in table}
+        unknown = sorted(set(names) - known)
+        if unknown:
+            raise ValueError(f"--plot: unknown controller(s) {unknown}; known: {sorted(known)}")
+    plot_profiles(scores, out / "performance_profile.png", names)
     print(md)
     print(f"wrote {out / 'table.md'}, {out / 'table.json'}, {out / 'performance_profile.png'}")
     return 0

@@ -88,3 +88,8 @@ def test_cli_writes_the_table_and_the_profile(tmp_path, capsys):
     table = json.loads((tmp_path / "out" / "table.json").read_text())
     assert table[ENV]["heuristic:slip"]["score_mean"] == pytest.approx(100.0)
     assert "heuristic:slip" in (tmp_path / "out" / "table.md").read_text()
+    assert bt.main([str(p), "--reps", "50", "--plot", "random", "--out",
+                    str(tmp_path / "one")]) == 0
+    with pytest.raises(SystemExit):
+        bt.main([str(p), "--reps", "50", "--plot", "nope", "--out", str(tmp_path / "bad")])
+    assert "--plot: unknown controller(s) ['nope']" in capsys.readouterr().err
