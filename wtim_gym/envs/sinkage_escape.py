@@ -364,8 +364,7 @@ class SinkageEscapeV1Env(SinkageEscapeEnv):
     """Escape from a loose-sand trap that varies per episode (``wtim_gym/SinkageEscape-v1``).
 
     The scenario, observation, reward and termination of :class:`SinkageEscapeEnv` (its
-    docstring is the specification), with three changes, each measured in
-    ``docs/benchmark.md`` ("SinkageEscape-v1"):
+    docstring is the specification), with three changes:
 
     * **Action** ``Box(-1, 1, (2,))``: ``drive_interface="twist"``, a forward command u and a
       turn command t; each wheel's speed command is clip(u ∓ t/2, −1, 1) · ω_nom (left −,
@@ -376,14 +375,11 @@ class SinkageEscapeV1Env(SinkageEscapeEnv):
       trap_length [3, 9] m (so 2.5–5.5 m to the goal), trap_n1 [1.2, 2.0], start_sinkage
       [0.05, 0.2] wheel radii; and a time limit of 170 steps (8.5 s at 20 Hz).
 
-    Why: with one command per wheel and no slew limit, PPO's per-step exploration noise on
-    four independent wheel commands spins and scrubs the wheels, and the policy never moves
-    (v0: 0 % success at 934k steps). With the twist interface and the slew limit the same
-    PPO learns the v0 trap in about 100k steps. The slew limit removes the spin-up at a step
-    command, through which the v0 trap held full throttle; v1's softer traps (n1 up to 2.0,
-    deeper starts) hold it again. No single constant command escapes them all within the
-    time limit: a slow one runs out of time on the long traps, a fast one digs in on the soft
-    ones; a slip-regulating controller starts slow and speeds up as it gains traction.
+    Why (measured in ``docs/benchmark.md``): exploration noise on four independent wheel
+    commands kept PPO from moving at all; the slew limit also removed the spin-up through which
+    v0's trap held full throttle, hence the softer traps. No single constant command escapes
+    them all in time: a slow one runs out of time on the long traps, a fast one digs in on the
+    soft ones.
 
     Config keys: :class:`SinkageEscapeEnv`'s, with the defaults above.
 

@@ -196,9 +196,8 @@ class SlopeTraversalV1Env(SlopeTraversalEnv):
     slew-rate limit ``command_rate_limit = 2`` per second (observed as ``drive_command``).
 
     Why: per-wheel commands with per-step exploration noise leave PPO unable to move
-    (docs/benchmark.md, SinkageEscape-v1). The slope itself is v0's: every controller reaches
-    the goal and they differ by a few per cent in energy per metre; the hillside task of the
-    roadmap is where route choices save energy.
+    (``docs/benchmark.md``). The slope itself is v0's, on which every controller reaches the
+    goal within a few per cent of each other's energy per metre.
 
     Config keys: :class:`SlopeTraversalEnv`'s, with the defaults above.
 

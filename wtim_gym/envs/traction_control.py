@@ -181,13 +181,11 @@ class TractionControlV1Env(TractionControlEnv):
       base, and the ``speed`` reward term compares with it. The course is 16 m (four 4 m
       strips) and the time limit 1200 steps (60 s at 20 Hz): at 0.3 m/s on every strip the
       course takes 53 s.
-    * **Reward weight** ``w_speed = 20`` (v0: 1): with 1 the energy term, nearly the same for
-      every controller that finishes (175–180 J/m), decided the return, and a constant
-      command outscored the slip controller; with 20 the tracking error does.
+    * **Reward weight** ``w_speed = 20`` (v0: 1), so that the tracking error, not the energy
+      (nearly the same for every controller that finishes), decides the return.
 
-    Why: with per-wheel torque commands and one target speed for the whole course, full
-    throttle scored 96 on the normalized scale (v0): the task left no room above a fixed
-    command. With a target that changes along the course no constant command tracks it.
+    Why (measured in ``docs/benchmark.md``): on v0 full throttle scored as well as the
+    reference; with a target that changes along the course no constant command tracks it.
 
     Config keys: :class:`TractionControlEnv`'s, with the defaults above;
     ``target_speed_range`` (None in v0: ``target_speed`` on every strip) two reals in
