@@ -177,3 +177,22 @@ def test_traction_control_v1_bad_target_range_names_the_key():
         gym.make("wtim_gym/TractionControl-v1", target_speed_range=[0.9, 0.3])
     with pytest.raises(ValueError, match="target_speed_range"):
         gym.make("wtim_gym/TractionControl-v1", target_speed_range=[0.0, 0.5])
+
+
+@pytest.mark.parametrize(("env_id", "penalty"), [("wtim_gym/TractionControl-v1", -10.0),
+                                                 ("wtim_gym/TractionControl-v0", 0.0)])
+def test_leaving_the_course_fails_in_traction_control_v1(env_id, penalty):
+    """Turn a quarter and drive off the 4 m wide course: v1 counts it as a failure (the tip
+    penalty), so that ending an episode early is no way around the tracking cost."""
+    e = gym.make(env_id)
+    u = e.unwrapped
+    e.reset(seed=0)
+    turn = np.array([-1.0 if w.side == "left" else 1.0 for w in u.rover_cfg.driven_wheels])
+    for i in range(1200):
+        wheels = turn if i < 30 else np.ones(u.n_drive)
+        _, _, term, trunc, info = e.step(u.command_from_wheels(wheels).astype(np.float32))
+        if term or trunc:
+            break
+    assert term and info["off_terrain"] and not info["is_success"]
+    assert info["reward_tip"] == penalty
+    e.close()

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from wtim_gym.envs.base import RoverEnv
-from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_grid
+from wtim_gym.envs.config_checks import check_bool, check_pair, check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 
 __all__ = ["TractionControlEnv", "TractionControlV1Env"]
@@ -42,7 +42,8 @@ class TractionControlEnv(RoverEnv):
     "lunar_nominal"]), ``strip_length`` (4.0 m), ``course_length`` (24.0 m), ``target_speed``
     (0.6 m/s), ``target_speed_range`` (None; [lo, hi] m/s draws a target per strip at reset, the
     observation and the ``speed`` term then use the target of the strip under the base;
-    :meth:`target_speed`), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
+    :meth:`target_speed`), ``off_terrain_fails`` (False; True: leaving the terrain is a failure
+    and pays the tip penalty), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
     fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m, spoil_length 1;
     ``compaction`` False: the calibration's, True keeps the multi-pass compaction memory).
     Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the key, an
@@ -51,7 +52,7 @@ class TractionControlEnv(RoverEnv):
     paths to soil YAML files (loaded at construction; an unknown name is a
     ``ConfigNotFoundError`` listing the names); reals: ``strip_length`` [0.1, 1000] m,
     ``course_length`` (0, 1000] m, ``target_speed`` (0, 5] m/s, ``target_speed_range`` None or
-    two reals in (0, 5] m/s with lo <= hi, ``terrain_spacing``
+    two reals in (0, 5] m/s with lo <= hi, ``off_terrain_fails`` a bool, ``terrain_spacing``
     (0.005, 0.5] m and at most 4e6 samples, ``tip_angle`` (0, 180]; ``memory`` a mapping of
     :class:`~wtim_gym.sim.terrain.SoilMemory` fields (reals in SoilMemory's ranges,
     ``compaction`` a bool); ``reward`` a mapping of ``w_speed``, ``w_slip``, ``w_energy``,
@@ -68,6 +69,7 @@ class TractionControlEnv(RoverEnv):
             "course_length": 24.0,
             "target_speed": 0.6,
             "target_speed_range": None,
+            "off_terrain_fails": False,
             "terrain_spacing": 0.05,
             "tip_angle": 50.0,
             "memory": {"dig_rate": 2e-3, "dig_slip0": 0.2, "max_dig": 0.3, "spoil_length": 1.0,
@@ -88,6 +90,7 @@ class TractionControlEnv(RoverEnv):
         check_real(c, "strip_length", 0.1, 1000.0, "m")
         check_real(c, "course_length", 0.0, 1000.0, "m", lo_open=True)
         check_real(c, "target_speed", 0.0, 5.0, "m/s", lo_open=True)
+        check_bool(c, "off_terrain_fails")
         if c["target_speed_range"] is not None:
             check_pair(c, "target_speed_range", 0.0, 5.0, "m/s", lo_open=True,
                        why=" (or None: target_speed on every strip)")
@@ -153,6 +156,8 @@ class TractionControlEnv(RoverEnv):
         vx = snap.body_linear_velocity[0]
         slip = snap.slip
         tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]: body z . up
+        if c["off_terrain_fails"] and step["off_terrain"]:
+            tipped = True  # a failure like tipping over: the tip penalty
         self._success = (snap.position[0] >= self.goal[0] and not tipped
                          and not step["off_terrain"])
         mg = self.rover_cfg.mass * sim.gravity
@@ -183,6 +188,10 @@ class TractionControlV1Env(TractionControlEnv):
       course takes 53 s.
     * **Reward weight** ``w_speed = 20`` (v0: 1), so that the tracking error, not the energy
       (nearly the same for every controller that finishes), decides the return.
+    * **Leaving the terrain is a failure** (``off_terrain_fails=True``: the tip penalty). Every
+      reward term but the success bonus is a cost, so an episode that ends early pays less:
+      without the penalty PPO learned to turn off the 4 m wide course within 6 s (0 %
+      success, return −4 against the slip controller's −17 over the whole course).
 
     Why (measured in ``docs/benchmark.md``): on v0 full throttle scored as well as the
     reference; with a target that changes along the course no constant command tracks it.
@@ -194,7 +203,7 @@ class TractionControlV1Env(TractionControlEnv):
     **Version History**
 
     * v1: speed control through the twist interface with a slew-rate limit, a target speed
-      per strip, a 16 m course, 60 s time limit, w_speed 20.
+      per strip, a 16 m course, 60 s time limit, w_speed 20, leaving the terrain fails.
     * v0: per-wheel torque commands, one target speed, 24 m, 50 s.
     """
 
@@ -208,5 +217,6 @@ class TractionControlV1Env(TractionControlEnv):
             "course_length": 16.0,
             "target_speed_range": [0.3, 0.9],
             "reward": {**cfg["reward"], "w_speed": 20.0},
+            "off_terrain_fails": True,
         })
         return cfg
