@@ -43,9 +43,10 @@ class TractionControlEnv(RoverEnv):
     (0.6 m/s), ``target_speed_range`` (None; [lo, hi] m/s draws a target per strip at reset, the
     observation and the ``speed`` term then use the target of the strip under the base;
     :meth:`target_speed`), ``off_terrain_fails`` (False; True: leaving the terrain is a failure
-    and pays the tip penalty), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory`` (SoilMemory
-    fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m, spoil_length 1;
-    ``compaction`` False: the calibration's, True keeps the multi-pass compaction memory).
+    and pays the tip penalty), ``terrain_spacing`` (0.05 m), ``tip_angle`` (50°), ``memory``
+    (SoilMemory fields: the library's defaults, dig_rate 2e-3, dig_slip0 0.2, max_dig 0.3 m,
+    spoil_length 1; ``compaction`` False: the calibration's, True keeps the multi-pass
+    compaction memory).
     Types and valid ranges, checked at ``gym.make`` (else ``ValueError`` naming the key, an
     entry of ``soils`` as ``soils[i]``; a bool is not a number): ``soils`` a non-empty list (or
     tuple) of :class:`~wtim_gym.terramechanics.Soil` objects, names of ``configs/soils`` or
