@@ -36,7 +36,9 @@ class TractionControlEnv(RoverEnv):
     ``speed`` = ``−w_speed · (v_x − v_target)² · Δt`` [(m/s)² s] (body-frame forward speed,
     Δt = 1/control_rate the control period, so the return does not depend on the rate);
     ``slip`` = ``−w_slip ·`` mean over wheels of slip² ``· Δt``; ``energy`` = ``−w_energy ·``
-    energy this step / (m g · 1 m); ``success`` = ``+w_success``; ``tip`` = ``−w_tip``.
+    energy this step / (m g · 1 m); ``success`` = ``+w_success``; ``tip`` = ``−w_tip``; and
+    when the ``reward`` mapping has ``w_progress`` (v1), ``progress`` = ``w_progress ·``
+    decrease of the distance to the course's end [m].
 
     **Task config keys**: ``soils`` (["wong_lete_sand", "wong_dry_sand", "paper_table3_fjs1",
     "lunar_nominal"]), ``strip_length`` (4.0 m), ``course_length`` (24.0 m), ``target_speed``
@@ -57,7 +59,7 @@ class TractionControlEnv(RoverEnv):
     (0.005, 0.5] m and at most 4e6 samples, ``tip_angle`` (0, 180]; ``memory`` a mapping of
     :class:`~wtim_gym.sim.terrain.SoilMemory` fields (reals in SoilMemory's ranges,
     ``compaction`` a bool); ``reward`` a mapping of ``w_speed``, ``w_slip``, ``w_energy``,
-    ``w_success``, ``w_tip`` to reals in [−1e6, 1e6].
+    ``w_success``, ``w_tip`` (and in v1 ``w_progress``) to reals in [−1e6, 1e6].
     """
 
     @classmethod
@@ -169,6 +171,8 @@ class TractionControlEnv(RoverEnv):
             "success": w["w_success"] if self._success else 0.0,
             "tip": -w["w_tip"] if tipped else 0.0,
         }
+        if "w_progress" in w:  # v1: pays the course, so that ending early forgoes its rest
+            terms["progress"] = w["w_progress"] * step["progress"]
         return terms, self._success or tipped
 
 
@@ -189,10 +193,10 @@ class TractionControlV1Env(TractionControlEnv):
       course takes 53 s.
     * **Reward weight** ``w_speed = 20`` (v0: 1), so that the tracking error, not the energy
       (nearly the same for every controller that finishes), decides the return.
-    * **Leaving the terrain is a failure** (``off_terrain_fails=True``: the tip penalty). Every
-      reward term but the success bonus is a cost, so an episode that ends early pays less:
-      without the penalty PPO learned to turn off the 4 m wide course within 6 s (0 %
-      success, return −4 against the slip controller's −17 over the whole course).
+    * **Leaving the terrain is a failure** (``off_terrain_fails=True``: the tip penalty), and a
+      ``progress`` term ``w_progress = 2`` per metre of progress towards the course's end
+      (``info["reward_progress"]``). In v0 every term but the success bonus is a cost, so an
+      episode that ends early pays less; PPO found both ways out (docs/benchmark.md).
 
     Why (measured in ``docs/benchmark.md``): on v0 full throttle scored as well as the
     reference; with a target that changes along the course no constant command tracks it.
@@ -204,7 +208,8 @@ class TractionControlV1Env(TractionControlEnv):
     **Version History**
 
     * v1: speed control through the twist interface with a slew-rate limit, a target speed
-      per strip, a 16 m course, 60 s time limit, w_speed 20, leaving the terrain fails.
+      per strip, a 16 m course, 60 s time limit, w_speed 20, leaving the terrain fails, a
+      progress term.
     * v0: per-wheel torque commands, one target speed, 24 m, 50 s.
     """
 
@@ -217,7 +222,7 @@ class TractionControlV1Env(TractionControlEnv):
             "command_rate_limit": 2.0,
             "course_length": 16.0,
             "target_speed_range": [0.3, 0.9],
-            "reward": {**cfg["reward"], "w_speed": 20.0},
+            "reward": {**cfg["reward"], "w_speed": 20.0, "w_progress": 2.0},
             "off_terrain_fails": True,
         })
         return cfg
