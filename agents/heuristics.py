@@ -84,8 +84,8 @@ class Policy:
         u = env.unwrapped
         self.action_space = env.action_space
         self.n_drive = int(u.n_drive)
-        self.n_command = int(getattr(u, "n_command", u.n_drive))
-        self._command_from_wheels = getattr(u, "command_from_wheels", None)
+        self.n_command = int(u.n_command)
+        self._command_from_wheels = u.command_from_wheels
         self.n_steer = int(u.n_steer)
         self.n_slide = int(getattr(u, "n_slide", 0))
         self.index = u.obs_index()
@@ -134,8 +134,7 @@ class Policy:
         nd, ns = self.n_command, self.n_command + self.n_steer
         a = np.zeros(ns + self.n_slide, dtype=np.float32)
         wheels = np.clip(np.broadcast_to(np.asarray(drive, dtype=float), (self.n_drive,)), -1, 1)
-        a[:nd] = (self._command_from_wheels(wheels) if self._command_from_wheels is not None
-                  else wheels)
+        a[:nd] = self._command_from_wheels(wheels)
         if self.n_steer:
             a[nd:ns] = np.clip(steer, -1.0, 1.0)
         if self.n_slide:

@@ -46,26 +46,33 @@ def test_the_ids_are_registered_and_the_protocol_seeds_are_fresh():
     assert EVALUATION_SEEDS == (2000, 2099)
 
 
+def _protocol_scores(env_id: str, n: int) -> tuple[dict, dict]:
+    """Normalized scores and episodes of the slip controller, full throttle and random on the
+    first ``n`` protocol seeds: ({spec: scores}, {spec: episodes})."""
+    from agents.evaluate import evaluate_policy, make_env, make_policy
+
+    env = make_env(env_id, {})
+    seeds = list(range(EVALUATION_SEEDS[0], EVALUATION_SEEDS[0] + n))
+    scores, episodes = {}, {}
+    try:
+        for spec in ("heuristic:slip", "open_loop", "random"):
+            res = evaluate_policy(env, make_policy(spec, env, seed=seeds[0]), seeds, record=False)
+            episodes[spec] = res["episodes"]
+            scores[spec] = normalized_score(env_id, [e["return"] for e in res["episodes"]])
+    finally:
+        env.close()
+    return scores, episodes
+
+
 def test_the_ladder_holds_on_protocol_seeds():
     """Full throttle and the reference on the first protocol seeds of SinkageEscape, scored:
     the reference escapes (a score near 100; 100 is the 100-seed mean), full throttle digs in
     (0 % success) and random scores about 0. Over all 100 seeds, unperturbed and in the three
     perturbed variants of docs/reproducibility.md, single episodes scored 99.6-100.4 (slip),
     7.5-12.5 (full throttle) and -0.9-1.2 (random): the bounds hold with wide margins."""
-    from agents.evaluate import evaluate_policy, make_env, make_policy
-
     env_id = "wtim_gym/SinkageEscape-v0"
-    env = make_env(env_id, {})
-    seeds = list(range(EVALUATION_SEEDS[0], EVALUATION_SEEDS[0] + 3))
-    try:
-        scores = {}
-        for spec in ("heuristic:slip", "open_loop", "random"):
-            res = evaluate_policy(env, make_policy(spec, env, seed=seeds[0]), seeds, record=False)
-            scores[spec] = normalized_score(env_id, [e["return"] for e in res["episodes"]])
-            if spec == "heuristic:slip":
-                assert all(e["success"] for e in res["episodes"])
-    finally:
-        env.close()
+    scores, episodes = _protocol_scores(env_id, 3)
+    assert all(e["success"] for e in episodes["heuristic:slip"])
     assert np.all(np.abs(scores["heuristic:slip"] - 100.0) < 5.0), scores
     assert np.all(scores["open_loop"] < 20.0) and np.all(scores["open_loop"] > -10.0), scores
     assert np.all(np.abs(scores["random"]) < 10.0), scores
@@ -75,19 +82,8 @@ def test_v1_scores_on_the_first_ten_protocol_seeds():
     """SinkageEscape-v1 draws a trap per episode, so single returns spread (the slip
     controller's 81-121 on seeds 2000..2009); the means over ten seeds: slip 105, full
     throttle 3.6, random 0.2. The bounds leave wide margins."""
-    from agents.evaluate import evaluate_policy, make_env, make_policy
-
-    env_id = "wtim_gym/SinkageEscape-v1"
-    env = make_env(env_id, {})
-    seeds = list(range(EVALUATION_SEEDS[0], EVALUATION_SEEDS[0] + 10))
-    try:
-        mean = {}
-        for spec in ("heuristic:slip", "open_loop", "random"):
-            res = evaluate_policy(env, make_policy(spec, env, seed=seeds[0]), seeds, record=False)
-            mean[spec] = float(np.mean(normalized_score(env_id, [e["return"] for e in
-                                                                 res["episodes"]])))
-    finally:
-        env.close()
+    scores, _ = _protocol_scores("wtim_gym/SinkageEscape-v1", 10)
+    mean = {spec: float(np.mean(v)) for spec, v in scores.items()}
     assert 85.0 < mean["heuristic:slip"] < 125.0, mean
     assert -5.0 < mean["open_loop"] < 25.0, mean
     assert abs(mean["random"]) < 10.0, mean

@@ -48,7 +48,7 @@ from wtim_gym.terramechanics import ModelOptions, Soil
 from wtim_gym.validation import check_real as check_value
 from wtim_gym.validation import invalid
 
-__all__ = ["RoverEnv", "merge_config", "load_env_config", "resolve_soil"]
+__all__ = ["TWIST_DRIVE", "RoverEnv", "merge_config", "load_env_config", "resolve_soil"]
 
 _UNSET: Any = object()
 
@@ -58,6 +58,8 @@ OBSERVATION_SETS = ("proprioceptive", "privileged")
 OFF_TERRAIN_MARGIN = 0.5
 CONTROL_MODES = ("speed", "torque")
 DRIVE_INTERFACES = ("wheels", "twist")
+#: the drive of the v1 tasks: forward and turn commands under a slew-rate limit of 2 per second
+TWIST_DRIVE: dict[str, Any] = {"drive_interface": "twist", "command_rate_limit": 2.0}
 # the core's upper bound on the sinkage exponent n + n1 |s| (at |s| = 1)
 MAX_SINKAGE_EXPONENT = 3.0
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, OFF_TERRAIN_MARGIN, RoverEnv
+from wtim_gym.envs.base import MAX_SINKAGE_EXPONENT, OFF_TERRAIN_MARGIN, TWIST_DRIVE, RoverEnv
 from wtim_gym.envs.config_checks import (
     check_mapping,
     check_pair,
@@ -190,10 +190,10 @@ class SinkageEscapeEnv(RoverEnv):
             if k not in TRAP_RANGE_KEYS:
                 raise ValueError(f"trap_ranges.{k}: unknown trap parameter; valid: "
                                  f"{', '.join(TRAP_RANGE_KEYS)}")
+        shortest = length
         if "trap_length" in ranges:
-            lo, length = check_pair(c, "trap_ranges.trap_length", 0.5, 0.9 * sx, "m")
-        check_real(c, "exit_grade", 0.0, 0.5 * (ranges["trap_length"][0] if "trap_length"
-                                                in ranges else length), "m",
+            shortest, length = check_pair(c, "trap_ranges.trap_length", 0.5, 0.9 * sx, "m")
+        check_real(c, "exit_grade", 0.0, 0.5 * shortest, "m",
                    why=" (half the (shortest) trap_length)")
         if "trap_n1" in ranges:
             n0 = self._soils["trap_soil"].n
@@ -395,8 +395,7 @@ class SinkageEscapeV1Env(SinkageEscapeEnv):
     def default_config(cls) -> dict[str, Any]:
         cfg = super().default_config()
         cfg.update({
-            "drive_interface": "twist",
-            "command_rate_limit": 2.0,
+            **TWIST_DRIVE,
             "trap_ranges": {"trap_length": [3.0, 9.0], "trap_n1": [1.2, 2.0],
                             "start_sinkage": [0.05, 0.2]},
         })

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv
+from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
 from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
@@ -210,5 +210,5 @@ class SlopeTraversalV1Env(SlopeTraversalEnv):
     @classmethod
     def default_config(cls) -> dict[str, Any]:
         cfg = super().default_config()
-        cfg.update({"drive_interface": "twist", "command_rate_limit": 2.0})
+        cfg.update(TWIST_DRIVE)
         return cfg

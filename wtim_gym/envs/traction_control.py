@@ -7,11 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import RoverEnv
+from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
 from wtim_gym.envs.config_checks import check_bool, check_pair, check_real, check_terrain_grid
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 
 __all__ = ["TractionControlEnv", "TractionControlV1Env"]
+
+# the terrain runs this far behind the start (x = 0) and beyond the course's end [m]; the
+# strips count from its beginning
+RUN_UP = 3.0
 
 
 class TractionControlEnv(RoverEnv):
@@ -97,7 +101,7 @@ class TractionControlEnv(RoverEnv):
         if c["target_speed_range"] is not None:
             check_pair(c, "target_speed_range", 0.0, 5.0, "m/s", lo_open=True,
                        why=" (or None: target_speed on every strip)")
-        check_terrain_grid(c, float(c["course_length"]) + 6.0, 4.0)
+        check_terrain_grid(c, float(c["course_length"]) + 2.0 * RUN_UP, 4.0)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         self._check_memory()
 
@@ -120,25 +124,25 @@ class TractionControlEnv(RoverEnv):
         if self._strip_targets is None:
             return float(self.config["target_speed"])
         x = self.sim.snapshot().position[0]
-        k = int((x + 3.0) // self.config["strip_length"])
+        k = int((x + RUN_UP) // self.config["strip_length"])
         return float(self._strip_targets[min(max(k, 0), len(self._strip_targets) - 1)])
 
     def _make_terrain(self) -> Terrain:
         c = self.config
         soils = self._randomised_soils(list(self._course_soils))
-        L = c["course_length"] + 6.0
+        L = c["course_length"] + 2.0 * RUN_UP
         h = c["terrain_spacing"]
         nx, ny = int(round(L / h)) + 1, int(round(4.0 / h)) + 1
-        x = np.arange(nx) * h - 3.0
+        x = np.arange(nx) * h - RUN_UP
         n_strips = int(math.ceil(L / c["strip_length"])) + 1
         order = self.np_random.integers(0, len(soils), n_strips)
-        strip = np.clip(((x + 3.0) // c["strip_length"]).astype(int), 0, n_strips - 1)
+        strip = np.clip(((x + RUN_UP) // c["strip_length"]).astype(int), 0, n_strips - 1)
         smap = np.repeat(order[strip][None, :], ny, axis=0).astype(np.int32)
         self.strip_soils = [soils[i].name for i in order]
         rng_range = c["target_speed_range"]
         self._strip_targets = (None if rng_range is None else
                                self.np_random.uniform(rng_range[0], rng_range[1], n_strips))
-        return Terrain(np.zeros((ny, nx)), h, soils, smap, origin=(-3.0, -2.0),
+        return Terrain(np.zeros((ny, nx)), h, soils, smap, origin=(-RUN_UP, -2.0),
                        memory=SoilMemory(**c["memory"]))
 
     def _start_pose(self) -> tuple[float, float, float]:
@@ -218,8 +222,7 @@ class TractionControlV1Env(TractionControlEnv):
         cfg = super().default_config()
         cfg.update({
             "control": "speed",
-            "drive_interface": "twist",
-            "command_rate_limit": 2.0,
+            **TWIST_DRIVE,
             "course_length": 16.0,
             "target_speed_range": [0.3, 0.9],
             "reward": {**cfg["reward"], "w_speed": 20.0, "w_progress": 2.0},
