@@ -25,6 +25,11 @@ line, git commit, versions), ``train_summary.json`` (wall time, env steps/s).
 ``--algo sac`` trains SAC with a ``configs/sac/*.yaml`` file (the same format; SAC's keyword
 arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 does).
 
+``--vec-env batched --n-workers 2`` steps the envs in two worker processes, several envs
+each (``agents.vec_env.BatchedSubprocVecEnv``): the fastest on a 2-core machine
+(``benchmarks/bench_training.py``). The run is the same as with the default ``dummy``: the envs,
+their seeds and the order of their steps do not change.
+
 Evaluate a result with ``python -m agents.evaluate --env ... --policy <out>/final_model.zip``.
 """
 
@@ -34,6 +39,7 @@ import argparse
 import copy
 import json
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -50,6 +56,7 @@ ZOO_KEYS = ("n_envs", "n_timesteps", "normalize", "env_kwargs", "monitor_kwargs"
             "policy_kwargs", "frame_stack", "env_wrapper", "vec_env_wrapper", "callback")
 SCHEDULE_KEYS = ("learning_rate", "clip_range", "clip_range_vf")
 ALGORITHMS = ("ppo", "sac")
+VEC_ENVS = ("dummy", "subproc", "batched")
 
 
 # ---------------------------------------------------------------------------------- config
@@ -228,7 +235,8 @@ def _make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | No
 
 def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, seed: int = 0,
           total_timesteps: int | None = None, n_envs: int | None = None,
-          vec_env: str = "dummy", eval_freq: int = 10_000, eval_episodes: int = 5,
+          vec_env: str = "dummy", n_workers: int | None = None, eval_freq: int = 10_000,
+          eval_episodes: int = 5,
           eval_seed: int = 10_000, checkpoint_freq: int = 25_000, progress_bar: bool = True,
           overrides: dict[str, Any] | None = None, verbose: int = 0,
           algo: str = "ppo") -> dict[str, Any]:
@@ -248,6 +256,8 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
 
     if algo not in ALGORITHMS:
         raise ValueError(f"algo = {algo!r} is invalid: must be one of {', '.join(ALGORITHMS)}")
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env = {vec_env!r} is invalid: must be one of {', '.join(VEC_ENVS)}")
     algo_cls = {"ppo": PPO, "sac": SAC}[algo]
     torch.set_num_threads(1)
     out = Path(out)
@@ -265,7 +275,13 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     (out / "monitor").mkdir(exist_ok=True)
     fns = [_make_env_fn(env_id, env_kwargs, str(out / "monitor" / str(i)), info_kw,
                         hp["wrapper"]) for i in range(n_envs)]
-    venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
+    if vec_env == "batched":
+        from agents.vec_env import BatchedSubprocVecEnv
+
+        n_workers = int(n_workers or min(os.cpu_count() or 1, n_envs))
+        venv = BatchedSubprocVecEnv(fns, n_workers)
+    else:
+        venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
     venv.seed(seed)
     if hp["normalize"] is not None:
         venv = VecNormalize(venv, **hp["normalize"])
@@ -275,7 +291,8 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
                      tensorboard_log=str(out / "tb"), **ppo_kwargs)
     meta = {"env_id": env_id, "algo": algo, "seed": seed, "total_timesteps": steps,
             "n_envs": n_envs,
-            "vec_env": vec_env, "hyperparams": jsonable(_jsonable_hp(raw)),
+            "vec_env": vec_env, "n_workers": n_workers if vec_env == "batched" else None,
+            "hyperparams": jsonable(_jsonable_hp(raw)),
             "config": str(config) if not isinstance(config, dict) else None,
             "argv": sys.argv, "git_commit": git_commit(),
             "versions": _versions()}
@@ -338,8 +355,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="default: the config's n_timesteps")
     ap.add_argument("--n-envs", type=positive_int, default=None,
                     help="default: the config's n_envs")
-    ap.add_argument("--vec-env", choices=("dummy", "subproc"), default="dummy",
-                    help="dummy (in-process; fastest on 2 cores) or subproc")
+    ap.add_argument("--vec-env", choices=VEC_ENVS, default="dummy",
+                    help="dummy (in-process), subproc (SB3: one process per env) or batched "
+                         "(agents.vec_env: --n-workers processes, several envs each)")
+    ap.add_argument("--n-workers", type=positive_int, default=None,
+                    help="worker processes of --vec-env batched (default: min(cores, n_envs))")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--eval-freq", type=non_negative_int, default=10_000, help="env steps; 0 = off")
     ap.add_argument("--eval-episodes", type=positive_int, default=5)
@@ -363,7 +383,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         overrides[k] = yaml.safe_load(v)
     summary = train(args.env, args.config, args.out, seed=args.seed,
                     total_timesteps=args.total_timesteps, n_envs=args.n_envs,
-                    vec_env=args.vec_env, eval_freq=args.eval_freq,
+                    vec_env=args.vec_env, n_workers=args.n_workers, eval_freq=args.eval_freq,
                     eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                     checkpoint_freq=args.checkpoint_freq,
                     progress_bar=not args.no_progress_bar, overrides=overrides,

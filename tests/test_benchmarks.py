@@ -103,6 +103,6 @@ def test_bench_bullet_loop_runs_both_loops_on_the_same_motion(monkeypatch, capsy
 def test_bench_training_runs(capsys):
     pytest.importorskip("stable_baselines3")
     mod = _load("bench_training")
-    mod.main(["--steps", "64", "--variants", "dummy:2"])
+    mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2"])
     out = capsys.readouterr().out
-    assert "env alone" in out and "PPO, dummy x 2" in out
+    assert "env alone" in out and "PPO, dummy x 2" in out and "batched x 2 in 2 workers" in out

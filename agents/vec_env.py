@@ -1,0 +1,272 @@
+"""A stable-baselines3 ``VecEnv`` that steps several envs per worker process (issue 17).
+
+``BatchedSubprocVecEnv(env_fns, n_workers)`` splits ``len(env_fns)`` envs over ``n_workers``
+processes, in contiguous slices (worker ``k`` holds envs ``k·n/w … (k+1)·n/w − 1``). One
+vector step sends each worker its slice of the actions in one message, the worker steps its
+envs one after the other and answers with one message: the stacked observations, rewards,
+done flags and infos of its slice.
+
+Why: SB3's ``SubprocVecEnv`` runs one process per env and exchanges two messages per env per
+step. With 8 envs on 2 cores that is 8 processes competing for 2 cores and 16 pipe round trips
+per vector step, and it trained no faster than ``DummyVecEnv``. With one worker per core the
+physics of the envs runs on both cores, and the inter-process cost is paid once per worker,
+not once per env.
+
+Semantics are ``DummyVecEnv``'s, env by env, so that a run is the same whichever of the two
+steps it (``tests/test_vec_env.py`` compares them step by step):
+
+* a done env (``terminated or truncated``) is reset at once; its last observation is in
+  ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` is
+  ``truncated and not terminated``;
+* ``seed(s)`` makes the next ``reset()`` seed env ``i`` with ``s + i``; ``set_options``
+  likewise; both are used once;
+* ``get_attr``, ``set_attr``, ``env_method`` and ``env_is_wrapped`` reach the envs through
+  Gymnasium's ``get_wrapper_attr`` and SB3's ``is_wrapped``, for the chosen indices.
+
+Only ``Box`` observation spaces are supported (every wtim_gym env has one); another space is
+rejected with an error that names it. An exception in a worker is re-raised in the main
+process, with the worker's traceback as its message.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import (
+    CloudpickleWrapper,
+    VecEnv,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
+
+__all__ = ["BatchedSubprocVecEnv", "split_evenly"]
+
+
+def split_evenly(n: int, parts: int) -> list[range]:
+    """Contiguous index ranges covering ``range(n)``, as equal as possible (sizes differ by ≤ 1).
+
+    ``parts`` must be in [1, n].
+    """
+    if not 1 <= parts <= n:
+        raise ValueError(f"n_workers = {parts} is invalid: must be in [1, n_envs = {n}]")
+    bounds = [n * k // parts for k in range(parts + 1)]
+    return [range(bounds[k], bounds[k + 1]) for k in range(parts)]
+
+
+def _step_one(env: gym.Env, action: np.ndarray) -> tuple[Any, float, bool, dict, dict | None]:
+    """One env step in SB3's VecEnv convention (auto-reset, terminal observation)."""
+    obs, reward, terminated, truncated, info = env.step(action)
+    done = bool(terminated or truncated)
+    info["TimeLimit.truncated"] = bool(truncated and not terminated)
+    reset_info = None
+    if done:
+        info["terminal_observation"] = obs
+        obs, reset_info = env.reset()
+    return obs, float(reward), done, info, reset_info
+
+
+def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
+    from stable_baselines3.common.env_util import is_wrapped
+
+    parent_remote.close()
+    envs: list[gym.Env] = []
+    try:
+        envs = [fn() for fn in fns.var]
+        remote.send(("ok", (envs[0].observation_space, envs[0].action_space,
+                            envs[0].metadata, envs[0].render_mode)))
+    except Exception:  # noqa: BLE001 - reported to the main process
+        remote.send(("error", traceback.format_exc()))
+        return
+    while True:
+        try:
+            cmd, data = remote.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        try:
+            if cmd == "step":
+                results = [_step_one(env, a) for env, a in zip(envs, data, strict=True)]
+                obs, rews, dones, infos, reset_infos = zip(*results, strict=True)
+                out: Any = (np.stack(obs), np.asarray(rews, dtype=np.float32),
+                            np.asarray(dones, dtype=bool), list(infos), list(reset_infos))
+            elif cmd == "reset":
+                pairs = [env.reset(seed=s, **({"options": o} if o else {}))
+                         for env, (s, o) in zip(envs, data, strict=True)]
+                out = (np.stack([p[0] for p in pairs]), [p[1] for p in pairs])
+            elif cmd == "get_attr":
+                out = [envs[i].get_wrapper_attr(data[1]) for i in data[0]]
+            elif cmd == "has_attr":
+                out = True
+                try:
+                    envs[0].get_wrapper_attr(data)
+                except AttributeError:
+                    out = False
+            elif cmd == "set_attr":
+                for i in data[0]:
+                    setattr(envs[i], data[1], data[2])
+                out = None
+            elif cmd == "env_method":
+                idx, name, args, kwargs = data
+                out = [envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in idx]
+            elif cmd == "is_wrapped":
+                out = [is_wrapped(envs[i], data[1]) for i in data[0]]
+            elif cmd == "render":
+                out = [env.render() for env in envs]
+            elif cmd == "close":
+                for env in envs:
+                    env.close()
+                remote.send(("ok", None))
+                remote.close()
+                break
+            else:
+                raise ValueError(f"unknown worker command {cmd!r}")
+            remote.send(("ok", out))
+        except Exception:  # noqa: BLE001 - reported to the main process
+            remote.send(("error", traceback.format_exc()))
+
+
+class BatchedSubprocVecEnv(VecEnv):
+    """``len(env_fns)`` envs stepped by ``n_workers`` processes, several envs per process.
+
+    ``env_fns``: callables that build one env each (pickled with cloudpickle, so closures
+    work). ``n_workers``: number of worker processes, in [1, len(env_fns)]; one per core is
+    the intended use. ``start_method``: a ``multiprocessing`` start method; default
+    ``"forkserver"`` where available, else ``"spawn"`` (both safe with torch threads).
+    """
+
+    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int = 2,
+                 start_method: str | None = None) -> None:
+        if len(env_fns) == 0:
+            raise ValueError("env_fns is empty: BatchedSubprocVecEnv needs at least one env")
+        self.slices = split_evenly(len(env_fns), int(n_workers))
+        if start_method is None:
+            start_method = ("forkserver" if "forkserver" in mp.get_all_start_methods()
+                            else "spawn")
+        ctx = mp.get_context(start_method)
+        self.remotes, self.processes = [], []
+        self.closed = False
+        for sl in self.slices:
+            remote, work_remote = ctx.Pipe()
+            fns = CloudpickleWrapper([env_fns[i] for i in sl])
+            proc = ctx.Process(target=_worker, args=(work_remote, remote, fns), daemon=True)
+            proc.start()
+            work_remote.close()
+            self.remotes.append(remote)
+            self.processes.append(proc)
+        first = self._gather()
+        observation_space, action_space, metadata, render_mode = first[0]
+        if not isinstance(observation_space, gym.spaces.Box):
+            self.close()
+            raise TypeError(f"observation_space = {observation_space} is not supported: "
+                            "BatchedSubprocVecEnv needs a Box observation space")
+        super().__init__(len(env_fns), observation_space, action_space)
+        self.metadata = metadata
+        self.render_mode = render_mode
+        self.waiting = False
+
+    # ------------------------------------------------------------------ messaging
+    def _gather(self, remotes: Sequence[Any] | None = None) -> list[Any]:
+        """Receive one answer from each of ``remotes``; re-raise a worker's error."""
+        answers = [r.recv() for r in (self.remotes if remotes is None else remotes)]
+        errors = [payload for status, payload in answers if status == "error"]
+        if errors:
+            raise RuntimeError("a BatchedSubprocVecEnv worker failed:\n" + errors[0])
+        return [payload for _, payload in answers]
+
+    def _by_worker(self, indices: VecEnvIndices) -> list[tuple[int, list[int]]]:
+        """(worker, local indices) pairs for the global ``indices``."""
+        wanted = list(self._get_indices(indices))
+        for i in wanted:
+            if not 0 <= i < self.num_envs:
+                raise IndexError(f"env index {i} is out of range [0, {self.num_envs})")
+        out = []
+        for w, sl in enumerate(self.slices):
+            local = [i - sl.start for i in wanted if i in sl]
+            if local:
+                out.append((w, local))
+        return out
+
+    def _ask(self, cmd: str, per_worker: list[tuple[int, Any]]) -> list[Any]:
+        for w, data in per_worker:
+            self.remotes[w].send((cmd, data))
+        return self._gather([self.remotes[w] for w, _ in per_worker])
+
+    # ------------------------------------------------------------------ VecEnv API
+    def step_async(self, actions: np.ndarray) -> None:
+        for remote, sl in zip(self.remotes, self.slices, strict=True):
+            remote.send(("step", actions[sl.start:sl.stop]))
+        self.waiting = True
+
+    def step_wait(self) -> VecEnvStepReturn:
+        results = self._gather()
+        self.waiting = False
+        obs = np.concatenate([r[0] for r in results])
+        rews = np.concatenate([r[1] for r in results])
+        dones = np.concatenate([r[2] for r in results])
+        infos = [info for r in results for info in r[3]]
+        resets = [ri for r in results for ri in r[4]]
+        self.reset_infos = [ri if ri is not None else old
+                            for ri, old in zip(resets, self.reset_infos, strict=True)]
+        return obs, rews, dones, infos
+
+    def reset(self) -> VecEnvObs:
+        per_worker = [(w, [(self._seeds[i], self._options[i]) for i in sl])
+                      for w, sl in enumerate(self.slices)]
+        results = self._ask("reset", per_worker)
+        self.reset_infos = [ri for r in results for ri in r[1]]
+        self._reset_seeds()
+        self._reset_options()
+        return np.concatenate([r[0] for r in results])
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        if self.waiting:
+            for remote in self.remotes:
+                remote.recv()
+        for remote, proc in zip(self.remotes, self.processes, strict=True):
+            if proc.is_alive():
+                try:
+                    remote.send(("close", None))
+                    remote.recv()
+                except (BrokenPipeError, EOFError):
+                    pass
+        for proc in self.processes:
+            proc.join(timeout=10)
+        self.closed = True
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self.render_mode != "rgb_array":
+            raise ValueError(f"render_mode = {self.render_mode!r}: get_images needs 'rgb_array'")
+        return [img for r in self._ask("render", [(w, None) for w in range(len(self.slices))])
+                for img in r]
+
+    def has_attr(self, attr_name: str) -> bool:
+        return bool(self._ask("has_attr", [(0, attr_name)])[0])
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        parts = self._by_worker(indices)
+        return [v for r in self._ask("get_attr", [(w, (loc, attr_name)) for w, loc in parts])
+                for v in r]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        self._ask("set_attr", [(w, (loc, attr_name, value)) for w, loc in
+                               self._by_worker(indices)])
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
+                   **method_kwargs: Any) -> list[Any]:
+        parts = self._by_worker(indices)
+        return [v for r in self._ask("env_method", [(w, (loc, method_name, method_args,
+                                                         method_kwargs)) for w, loc in parts])
+                for v in r]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper],
+                       indices: VecEnvIndices = None) -> list[bool]:
+        parts = self._by_worker(indices)
+        return [v for r in self._ask("is_wrapped", [(w, (loc, wrapper_class))
+                                                    for w, loc in parts]) for v in r]

@@ -1,0 +1,135 @@
+"""``agents.vec_env.BatchedSubprocVecEnv`` (issue 17's training throughput): several envs per
+worker process, with ``DummyVecEnv``'s semantics env by env. Short episodes
+(``max_episode_steps``) put auto-resets inside a few steps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from stable_baselines3.common.monitor import Monitor  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
+
+from agents.train import _make_env_fn  # noqa: E402
+from agents.vec_env import BatchedSubprocVecEnv, split_evenly  # noqa: E402
+
+ENV_ID = "wtim_gym/SinkageEscape-v1"
+SHORT = {"max_episode_steps": 7}
+
+
+def _fns(n: int, kwargs=SHORT):
+    return [_make_env_fn(ENV_ID, kwargs, None, ()) for _ in range(n)]
+
+
+def test_split_evenly_covers_every_index_once():
+    for n in range(1, 12):
+        for parts in range(1, n + 1):
+            slices = split_evenly(n, parts)
+            assert [i for s in slices for i in s] == list(range(n))
+            sizes = [len(s) for s in slices]
+            assert max(sizes) - min(sizes) <= 1
+    with pytest.raises(ValueError, match=r"n_workers = 4 is invalid: must be in \[1, n_envs = 3\]"):
+        split_evenly(3, 4)
+    with pytest.raises(ValueError, match="n_workers = 0"):
+        split_evenly(3, 0)
+
+
+def test_batched_steps_are_dummy_vec_env_steps():
+    """Same seeds and actions: the same observations, rewards, dones and infos, step by step,
+    through auto-resets (episodes of 7 steps) and a re-seeded reset."""
+    n, steps = 5, 16
+    dummy, batched = DummyVecEnv(_fns(n)), BatchedSubprocVecEnv(_fns(n), n_workers=2)
+    try:
+        assert batched.num_envs == n
+        assert batched.observation_space == dummy.observation_space
+        assert batched.action_space == dummy.action_space
+        rng = np.random.default_rng(3)
+        for seed in (11, 40):
+            dummy.seed(seed)
+            batched.seed(seed)
+            np.testing.assert_array_equal(batched.reset(), dummy.reset())
+            assert [i["trap_length"] if "trap_length" in i else None for i in
+                    batched.reset_infos] == [i.get("trap_length") for i in dummy.reset_infos]
+            done_seen = False
+            for _ in range(steps):
+                a = rng.uniform(-1, 1, (n, *dummy.action_space.shape)).astype(np.float32)
+                ob, rb, db, ib = batched.step(a)
+                od, rd, dd, idd = dummy.step(a)
+                np.testing.assert_array_equal(ob, od)
+                np.testing.assert_array_equal(rb, rd)
+                np.testing.assert_array_equal(db, dd)
+                assert rb.dtype == rd.dtype and db.dtype == dd.dtype
+                for x, y in zip(ib, idd, strict=True):
+                    assert set(x) == set(y)
+                    assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
+                    if "terminal_observation" in y:
+                        np.testing.assert_array_equal(x["terminal_observation"],
+                                                      y["terminal_observation"])
+                        done_seen = True
+                    assert x["energy"] == y["energy"]
+            assert done_seen  # the auto-reset path ran
+    finally:
+        dummy.close()
+        batched.close()
+
+
+def test_attribute_access_reaches_the_right_envs():
+    venv = BatchedSubprocVecEnv(_fns(3), n_workers=2)
+    try:
+        venv.seed(5)
+        venv.reset()
+        lengths = venv.env_method("trap_parameters")
+        assert len(lengths) == 3 and len({p["trap_length"] for p in lengths}) == 3
+        assert venv.env_method("trap_parameters", indices=[2]) == [lengths[2]]
+        assert venv.get_attr("spec", indices=1)[0].id == ENV_ID
+        assert venv.has_attr("trap_parameters") and not venv.has_attr("no_such_attribute")
+        assert venv.env_is_wrapped(Monitor) == [True, True, True]
+        venv.set_attr("test_marker", 7, indices=[0, 2])
+        assert venv.get_attr("test_marker", indices=[0, 2]) == [7, 7]
+        with pytest.raises(IndexError, match=r"env index 3 is out of range \[0, 3\)"):
+            venv.get_attr("spec", indices=[3])
+    finally:
+        venv.close()
+    venv.close()  # idempotent
+
+
+def test_a_worker_error_is_raised_in_the_main_process():
+    bad = [_make_env_fn(ENV_ID, {"trap_ranges": {"trap_length": [1.0, 0.5]}}, None, ())]
+    with pytest.raises(RuntimeError, match="worker failed"):
+        BatchedSubprocVecEnv(bad, n_workers=1)
+    venv = BatchedSubprocVecEnv(_fns(2), n_workers=2)
+    try:
+        venv.reset()
+        with pytest.raises(RuntimeError, match="no_such_method"):
+            venv.env_method("no_such_method")
+        ob, *_ = venv.step(np.zeros((2, 2), np.float32))  # still usable afterwards
+        assert ob.shape == (2, *venv.observation_space.shape)
+    finally:
+        venv.close()
+
+
+def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
+    """agents.train's run does not depend on the vectorisation: the same model parameters and
+    normalisation statistics after two PPO updates."""
+    from pathlib import Path
+
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.train import load_hyperparams, train
+
+    root = Path(__file__).resolve().parents[1]
+    hp = load_hyperparams(root / "configs" / "ppo" / "sinkage_escape_v1.yaml", ENV_ID)
+    hp.update(n_steps=32, batch_size=64, n_epochs=2, n_envs=4, env_kwargs={"max_episode_steps": 20})
+    params = {}
+    for kind in ("dummy", "batched"):
+        summary = train(ENV_ID, hp, tmp_path / kind, seed=3, total_timesteps=256, vec_env=kind,
+                        n_workers=2, eval_freq=0, checkpoint_freq=0, progress_bar=False)
+        assert summary["timesteps"] == 256
+        params[kind] = PPO.load(tmp_path / kind / "final_model.zip").policy.state_dict()
+    for k, v in params["dummy"].items():
+        assert torch.equal(v, params["batched"][k]), k
+    with pytest.raises(ValueError, match="vec_env = 'threads' is invalid"):
+        train(ENV_ID, hp, tmp_path / "x", vec_env="threads")
