@@ -22,29 +22,22 @@ Examples::
     python -m agents.evaluate --learning-curve runs/ppo_sinkage_s0 runs/ppo_sinkage_s1 \\
         --out runs/eval/curves
 
-Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward command),
-``heuristic:<name>`` (a controller of :mod:`agents.heuristics`; ``heuristic:slip:cruise=0.6,
-slip_target=0.2`` sets its parameters), or a path to an SB3 model
-``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
+Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward command:
+``heuristic:naive``), ``heuristic:<name>`` (a controller of :mod:`agents.heuristics`, for
+wtim_gym envs only; ``heuristic:slip:cruise=0.6,slip_target=0.2`` sets its parameters), or a
+path to an SB3 model ``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
 ``best_vecnormalize.pkl`` for ``best_model.zip``, or ``vecnormalize.pkl``; or
 ``--vecnormalize``). A model trained with an ``env_wrapper`` (residual or set-point action,
 :mod:`agents.wrappers`; read from the training's ``config.json`` or ``<stem>_config.json``
 beside the model) is run through the matching policy on the plain environment. A label may be
 given as ``label=spec``. Every policy exposes ``act(obs, info) -> action`` and ``reset()``.
 
-Metrics per episode (JSON keys): ``success``, ``return``, ``steps``, ``time`` [s] (simulated),
-``time_to_goal`` [s] (success only; ``info["time"]`` at success, so with a task's settling
-before the first step: SinkageEscape's 1 s, which ``agents.heuristics`` leaves out),
-``energy`` [J] (propulsion energy drawn from the bus),
-``distance_made_good`` [m], ``energy_per_metre`` [J/m] (energy / distance made good, None if
-the rover made < 5 cm), ``cost_of_transport`` [-], ``mean_slip`` / ``peak_slip`` (|slip| over
-wheels and steps), ``peak_sinkage`` [m], ``peak_current`` [A] (max |I| over motors and steps),
-``failure`` (the env's failure label if it has one).
-
-Summary per controller: success rate; means over *all* episodes of the rest, except
-``time_to_goal`` and ``energy_per_metre`` (means over *successful* episodes: the energy a
-controller needs to actually get there) and ``energy_per_metre_all`` (Σ energy / Σ positive
-distance made good over all episodes).
+Episodes, their metrics and the summary row come from :mod:`agents.rollout` (its docstring
+defines every metric: success, return, time and time to goal from the first step, energy,
+distance made good, energy per metre, cost of transport, slip, sinkage, current); the same
+functions serve ``agents.heuristics``, ``agents.power_report`` and the training's periodic
+evaluation, and are re-exported here (``run_episode``, ``summarise``, ``evaluate_policy``,
+``RandomPolicy``).
 """
 
 from __future__ import annotations
@@ -62,9 +55,15 @@ from typing import Any
 import numpy as np
 
 from agents.cli import jsonable, positive_int, run
+from agents.rollout import (  # noqa: F401  (MIN_DISTANCE: part of this module's API)
+    MIN_DISTANCE,
+    RandomPolicy,
+    evaluate_policy,
+    run_episode,
+    summarise,
+)
 
 __all__ = [
-    "ConstantPolicy",
     "RandomPolicy",
     "SB3Policy",
     "evaluate_policy",
@@ -83,7 +82,6 @@ __all__ = [
 #: ``info`` keys the Monitor wrapper logs at the end of each training episode.
 MONITOR_INFO_KEYS = ("is_success", "episode_energy", "episode_energy_per_metre",
                      "distance_made_good")
-MIN_DISTANCE = 0.05  # [m] below this, energy per metre is undefined (None)
 
 
 # ---------------------------------------------------------------------------------- env
@@ -108,38 +106,6 @@ def make_env(env_id: str, env_kwargs: dict[str, Any] | None = None, **make_kwarg
 
 
 # ---------------------------------------------------------------------------------- policies
-class RandomPolicy:
-    """Uniform random actions from the action space, reseeded per episode (reproducible)."""
-
-    def __init__(self, action_space, seed: int = 0) -> None:
-        self.action_space = action_space
-        self._seed = seed
-        self.rng = np.random.default_rng(seed)
-
-    def reset(self, seed: int | None = None) -> None:
-        self.rng = np.random.default_rng(self._seed if seed is None else seed)
-
-    def act(self, obs, info=None) -> np.ndarray:
-        lo, hi = self.action_space.low, self.action_space.high
-        return self.rng.uniform(lo, hi).astype(self.action_space.dtype)
-
-
-class ConstantPolicy:
-    """The naive open-loop controller: the same command every step (default: full forward on
-    every driven wheel, steering straight)."""
-
-    def __init__(self, action_space, value: float = 1.0, n_drive: int | None = None) -> None:
-        a = np.zeros(action_space.shape, dtype=action_space.dtype)
-        a[: (n_drive if n_drive is not None else a.size)] = value
-        self.action = a
-
-    def reset(self, seed: int | None = None) -> None:
-        pass
-
-    def act(self, obs, info=None) -> np.ndarray:
-        return self.action.copy()
-
-
 def _sb3_algorithm(path: Path):
     """SB3's algorithm class of a saved model: SAC if its policy class is SAC's, else PPO."""
     import zipfile
@@ -235,6 +201,9 @@ def _heuristic(spec: str, env):
         if not sep or not key.strip():
             raise ValueError(f"heuristic:{spec}: parameters must be key=value, got {item!r}")
         kwargs[key.strip()] = yaml.safe_load(value)
+    if not hasattr(env.unwrapped, "command_from_wheels"):
+        spec_id = env.spec.id if env.spec is not None else type(env.unwrapped).__name__
+        raise ValueError(f"heuristic:{spec} needs a wtim_gym environment, got {spec_id}")
     try:
         return heuristics.make_policy(name, env, **kwargs)
     except TypeError as exc:
@@ -246,11 +215,7 @@ def make_policy(spec: str, env, seed: int = 0):
     if spec == "random":
         return RandomPolicy(env.action_space, seed)
     if spec in ("open_loop", "constant", "full"):
-        try:
-            return _heuristic("naive", env)
-        except ValueError:
-            n_drive = getattr(env.unwrapped, "n_drive", None)
-            return ConstantPolicy(env.action_space, 1.0, n_drive)
+        return _heuristic("naive", env)
     if spec.startswith("heuristic:"):
         return _heuristic(spec.split(":", 1)[1], env)
     if spec.endswith(".zip") or Path(spec).suffix == ".zip" or Path(spec + ".zip").is_file():
@@ -258,124 +223,6 @@ def make_policy(spec: str, env, seed: int = 0):
         return wrap_trained(SB3Policy.load(path), path, env)
     raise ValueError(f"unknown policy spec {spec!r}: random, open_loop, heuristic:<name> or a "
                      "model .zip")
-
-
-def _reset_policy(policy, seed: int) -> None:
-    try:
-        policy.reset(seed=seed)
-    except TypeError:
-        policy.reset()
-
-
-def _act(policy, obs, info):
-    try:
-        return policy.act(obs, info)
-    except TypeError:
-        return policy.act(obs)
-
-
-# ---------------------------------------------------------------------------------- episodes
-def run_episode(env, policy, seed: int, *, record: bool = True,
-                max_steps: int | None = None) -> dict[str, Any]:
-    """One episode from ``env.reset(seed=seed)``; metrics from ``info`` (plus traces)."""
-    obs, info = env.reset(seed=seed)
-    _reset_policy(policy, seed)
-    ret, steps = 0.0, 0
-    slip_sum, slip_n, peak_slip, peak_sink, peak_cur = 0.0, 0, 0.0, -math.inf, 0.0
-    tr: dict[str, list] = {k: [] for k in ("time", "speed", "slip", "sinkage", "power",
-                                          "current", "distance_made_good", "reward")}
-    t_prev, d_prev = float(info.get("time", 0.0)), float(info.get("distance", 0.0))
-    terminated = truncated = False
-    while not (terminated or truncated):
-        action = _act(policy, obs, info)
-        obs, reward, terminated, truncated, info = env.step(action)
-        ret += float(reward)
-        steps += 1
-        slip = np.abs(np.asarray(info["slip"], dtype=float))
-        sink = np.asarray(info["sinkage"], dtype=float)
-        cur = np.abs(np.asarray(info["motor_current"], dtype=float))
-        slip_sum += float(slip.mean())
-        slip_n += 1
-        peak_slip = max(peak_slip, float(slip.max()))
-        peak_sink = max(peak_sink, float(sink.max()))
-        peak_cur = max(peak_cur, float(cur.max()))
-        if record:
-            t, d = float(info["time"]), float(info["distance"])
-            tr["time"].append(t)
-            tr["speed"].append((d - d_prev) / (t - t_prev) if t > t_prev else 0.0)
-            t_prev, d_prev = t, d
-            tr["slip"].append(float(slip.mean()))
-            tr["sinkage"].append(float(sink.max()))
-            tr["power"].append(float(info["power"]))
-            tr["current"].append(np.asarray(info["motor_current"], dtype=float).tolist())
-            tr["distance_made_good"].append(float(info["distance_made_good"]))
-            tr["reward"].append(float(reward))
-        if max_steps is not None and steps >= max_steps:
-            break
-    success = bool(info.get("is_success", False))
-    energy = float(info["energy"])
-    dmg = float(info["distance_made_good"])
-    epm = energy / dmg if dmg >= MIN_DISTANCE else None
-    cot = info.get("episode_cost_of_transport")
-    cot = float(cot) if cot is not None and dmg >= MIN_DISTANCE and math.isfinite(cot) else None
-    out: dict[str, Any] = {
-        "seed": int(seed), "success": success, "return": ret, "steps": steps,
-        "time": float(info["time"]), "time_to_goal": float(info["time"]) if success else None,
-        "energy": energy, "distance_made_good": dmg, "energy_per_metre": epm,
-        "cost_of_transport": cot, "mean_slip": slip_sum / max(slip_n, 1),
-        "peak_slip": peak_slip, "peak_sinkage": peak_sink if steps else None,
-        "peak_current": peak_cur, "failure": info.get("failure"),
-    }
-    if record:
-        out["trace"] = tr
-    return out
-
-
-def _mean(values: Sequence[float | None]) -> float | None:
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    return float(np.mean(v)) if v else None
-
-
-def summarise(episodes: list[dict[str, Any]]) -> dict[str, Any]:
-    """The summary row of a controller over its episodes (see the module docstring)."""
-    succ = [e for e in episodes if e["success"]]
-    pos = [e for e in episodes if e["distance_made_good"] > 0]
-    d_sum = sum(e["distance_made_good"] for e in pos)
-    failures: dict[str, int] = {}
-    for e in episodes:
-        if e.get("failure"):
-            failures[e["failure"]] = failures.get(e["failure"], 0) + 1
-    return {
-        "episodes": len(episodes),
-        "success_rate": len(succ) / max(len(episodes), 1),
-        "return": _mean([e["return"] for e in episodes]),
-        "time_to_goal": _mean([e["time_to_goal"] for e in succ]),
-        "energy": _mean([e["energy"] for e in episodes]),
-        "distance_made_good": _mean([e["distance_made_good"] for e in episodes]),
-        "energy_per_metre": _mean([e["energy_per_metre"] for e in succ]),
-        "energy_per_metre_all": (sum(e["energy"] for e in episodes) / d_sum
-                                 if d_sum >= MIN_DISTANCE else None),
-        "cost_of_transport": _mean([e["cost_of_transport"] for e in succ]),
-        "mean_slip": _mean([e["mean_slip"] for e in episodes]),
-        "peak_slip": _mean([e["peak_slip"] for e in episodes]),
-        "peak_sinkage": _mean([e["peak_sinkage"] for e in episodes]),
-        "peak_current": _mean([e["peak_current"] for e in episodes]),
-        "failures": failures,
-    }
-
-
-def evaluate_policy(env, policy, seeds: Sequence[int], *, record: bool = True,
-                    progress: bool = False) -> dict[str, Any]:
-    """Episodes on ``seeds`` and their summary: ``{"summary": ..., "episodes": [...]}``."""
-    eps = []
-    for i, s in enumerate(seeds):
-        eps.append(run_episode(env, policy, int(s), record=record))
-        if progress:
-            e = eps[-1]
-            print(f"  episode {i + 1}/{len(seeds)} seed {s}: success={e['success']} "
-                  f"return={e['return']:.2f} E={e['energy']:.0f} J "
-                  f"d={e['distance_made_good']:.2f} m", file=sys.stderr, flush=True)
-    return {"summary": summarise(eps), "episodes": eps}
 
 
 # ---------------------------------------------------------------------------------- tables

@@ -25,7 +25,8 @@ Policies (``make_policy`` names):
 
 * ``naive`` / ``constant`` — :class:`ConstantPolicy`: the open-loop constant command (default
   full +1 on every wheel, steering straight): the operational "just drive" baseline.
-* ``random`` — :class:`RandomPolicy`: uniform random actions from its own seeded generator.
+* ``random`` — :class:`agents.rollout.RandomPolicy`: uniform random actions, from a generator
+  seeded with each episode's seed.
 * ``slip`` — :class:`SlipControlPolicy`: slip-regulating traction controller (PI on the
   estimated slip with a speed-holding outer loop, goal steering, slip-triggered back-off);
   works in speed and torque control.
@@ -60,6 +61,7 @@ from typing import Any
 import numpy as np
 
 from agents.cli import jsonable, positive_int, run
+from agents.rollout import RandomPolicy, evaluate_policy
 
 __all__ = [
     "Policy",
@@ -71,7 +73,6 @@ __all__ = [
     "InchingPolicy",
     "POLICIES",
     "make_policy",
-    "run_episode",
     "evaluate",
     "main",
 ]
@@ -162,18 +163,9 @@ class ConstantPolicy(Policy):
         return self._action(np.full(self.n_drive, self.value), self.steer)
 
 
-class RandomPolicy(Policy):
-    """Uniform random actions in the action box from ``numpy.random.default_rng(seed)``;
-    ``reset()`` does not reseed, so a sequence of episodes is reproducible from ``seed``."""
-
-    def __init__(self, env: Any, seed: int = 0) -> None:
-        super().__init__(env)
-        self.rng = np.random.default_rng(seed)
-        self.low = np.asarray(env.action_space.low, dtype=float)
-        self.high = np.asarray(env.action_space.high, dtype=float)
-
-    def act(self, obs, info=None):
-        return self.rng.uniform(self.low, self.high).astype(np.float32)
+def _random_policy(env: Any, seed: int = 0) -> RandomPolicy:
+    """``random``: :class:`agents.rollout.RandomPolicy` over the env's action space."""
+    return RandomPolicy(env.action_space, seed)
 
 
 class SlipControlPolicy(Policy):
@@ -484,7 +476,7 @@ class InchingPolicy(Policy):
 POLICIES: dict[str, type[Policy]] = {
     "naive": ConstantPolicy,
     "constant": ConstantPolicy,
-    "random": RandomPolicy,
+    "random": _random_policy,
     "slip": SlipControlPolicy,
     "pushroll": PushRollPolicy,
     "switchback": SwitchbackPolicy,
@@ -509,70 +501,33 @@ def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
 
 
 # ----------------------------------------------------------------------------- evaluation
-def run_episode(env: Any, policy: Policy, seed: int | None = None) -> dict[str, Any]:
-    """One episode; returns its totals (return, success, energy, distance made good, ...)."""
-    obs, info = env.reset(seed=seed)
-    policy.reset()
-    ret, steps = 0.0, 0
-    peak_sink, slip_sum = 0.0, 0.0
-    t0 = float(info["time"])
-    while True:
-        obs, reward, terminated, truncated, info = env.step(policy(obs, info))
-        ret += float(reward)
-        steps += 1
-        peak_sink = max(peak_sink, float(np.max(info["sinkage"])))
-        slip_sum += float(np.mean(np.abs(info["slip"])))
-        if terminated or truncated:
-            break
-    made_good = float(info["distance_made_good"])
-    energy = float(info["energy"])
-    return {
-        "seed": seed, "return": ret, "steps": steps, "success": bool(info["is_success"]),
-        "energy": energy, "distance_made_good": made_good,
-        "energy_per_metre": energy / made_good if made_good > 1e-3 else float("inf"),
-        "cost_of_transport": float(info["episode_cost_of_transport"]),
-        "time": float(info["time"]) - t0, "mean_slip": slip_sum / steps,
-        "peak_sinkage": peak_sink, "failure": info.get("failure"),
-    }
-
-
 def evaluate(env_id: str, policy: str, episodes: int = 20, seed: int = 0,
              env_kwargs: Mapping[str, Any] | None = None,
              policy_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """Run ``episodes`` seeded episodes (seeds ``seed .. seed+episodes-1``) and summarise."""
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed+episodes-1``) through
+    :func:`agents.rollout.run_episode`: ``{"env", "policy", "seeds", "env_kwargs",
+    "policy_kwargs", "wall_time", "summary", "episodes"}``, with the summary and the episode
+    metrics of :mod:`agents.rollout`."""
     import gymnasium as gym
 
     import wtim_gym  # noqa: F401  (registers the environments)
 
     env = gym.make(env_id, **dict(env_kwargs or {}))
-    pol = make_policy(policy, env, **({"seed": seed} if policy == "random" else {}),
-                      **dict(policy_kwargs or {}))
-    t0 = time.perf_counter()
-    eps = [run_episode(env, pol, seed + k) for k in range(episodes)]
-    wall = time.perf_counter() - t0
-    env.close()
-    ok = [e for e in eps if e["success"]]
-    finite = [e["energy_per_metre"] for e in eps if math.isfinite(e["energy_per_metre"])
-              and e["distance_made_good"] > 0.05]
-    summary = {
-        "env": env_id, "policy": policy, "episodes": episodes, "seeds": [seed, seed + episodes - 1],
-        "env_kwargs": dict(env_kwargs or {}), "policy_kwargs": dict(policy_kwargs or {}),
-        "success_rate": len(ok) / episodes,
-        "mean_return": float(np.mean([e["return"] for e in eps])),
-        "mean_energy": float(np.mean([e["energy"] for e in eps])),
-        "mean_distance_made_good": float(np.mean([e["distance_made_good"] for e in eps])),
-        "energy_per_metre": float(np.mean(finite)) if finite else float("inf"),
-        "energy_per_metre_success": float(np.mean([e["energy_per_metre"] for e in ok]))
-        if ok else float("inf"),
-        "cost_of_transport_success": float(np.mean([e["cost_of_transport"] for e in ok]))
-        if ok else float("inf"),
-        "time_to_goal": float(np.mean([e["time"] for e in ok])) if ok else float("nan"),
-        "mean_slip": float(np.mean([e["mean_slip"] for e in eps])),
-        "peak_sinkage": float(np.mean([e["peak_sinkage"] for e in eps])),
-        "wall_time": wall,
-        "episodes_detail": eps,
-    }
-    return summary
+    try:
+        pol = make_policy(policy, env, **({"seed": seed} if policy == "random" else {}),
+                          **dict(policy_kwargs or {}))
+        t0 = time.perf_counter()
+        result = evaluate_policy(env, pol, range(seed, seed + episodes), record=False)
+        wall = time.perf_counter() - t0
+    finally:
+        env.close()
+    return {"env": env_id, "policy": policy, "seeds": [seed, seed + episodes - 1],
+            "env_kwargs": dict(env_kwargs or {}), "policy_kwargs": dict(policy_kwargs or {}),
+            "wall_time": wall, **result}
+
+
+def _f(value: float | None, fmt: str, scale: float = 1.0) -> str:
+    return "–" if value is None else format(scale * value, fmt)
 
 
 def _parse_value(text: str) -> Any:
@@ -626,19 +581,21 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         print(json.dumps(jsonable(s), indent=1, default=float))
         return 0
     if args.per_episode:
-        for e in s["episodes_detail"]:
+        for e in s["episodes"]:
             print(f"  seed {e['seed']:3d}  ok {int(e['success'])}  R {e['return']:8.2f}  "
                   f"E {e['energy']:8.1f} J  d {e['distance_made_good']:6.2f} m  "
                   f"t {e['time']:5.1f} s  slip {e['mean_slip']:.2f}  "
                   f"sink {1000 * e['peak_sinkage']:.0f} mm  {e['failure'] or ''}")
+    m = s["summary"]
     print(f"{s['env']}  policy={s['policy']}  rover={env_kwargs.get('rover', 'default')}  "
           f"seeds {s['seeds'][0]}..{s['seeds'][1]}")
-    print("| success | return | energy [J] | made good [m] | J/m | J/m (succ.) | CoT (succ.) "
-          "| time to goal [s] | mean slip | peak sinkage [mm] |")
-    print(f"| {100 * s['success_rate']:.0f} % | {s['mean_return']:.2f} | {s['mean_energy']:.0f} "
-          f"| {s['mean_distance_made_good']:.2f} | {s['energy_per_metre']:.0f} "
-          f"| {s['energy_per_metre_success']:.0f} | {s['cost_of_transport_success']:.2f} "
-          f"| {s['time_to_goal']:.1f} | {s['mean_slip']:.2f} | {1000 * s['peak_sinkage']:.0f} |")
+    print("| success | return | energy [J] | made good [m] | J/m (all) | J/m (succ.) "
+          "| CoT (succ.) | time to goal [s] | mean slip | peak sinkage [mm] |")
+    print(f"| {100 * m['success_rate']:.0f} % | {_f(m['return'], '.2f')} "
+          f"| {_f(m['energy'], '.0f')} | {_f(m['distance_made_good'], '.2f')} "
+          f"| {_f(m['energy_per_metre_all'], '.0f')} | {_f(m['energy_per_metre'], '.0f')} "
+          f"| {_f(m['cost_of_transport'], '.2f')} | {_f(m['time_to_goal'], '.1f')} "
+          f"| {_f(m['mean_slip'], '.2f')} | {_f(m['peak_sinkage'], '.0f', 1000.0)} |")
     print(f"({s['wall_time']:.1f} s wall)")
     return 0
 

@@ -51,7 +51,8 @@ from typing import Any
 import numpy as np
 
 from agents.cli import jsonable, positive_int, run
-from agents.evaluate import SB3Policy, _act, _plt, _reset_policy, make_env, make_policy
+from agents.evaluate import SB3Policy, _plt, make_env, make_policy
+from agents.rollout import run_episode
 
 __all__ = ["motor_envelope", "power_report", "record_episode"]
 
@@ -84,17 +85,15 @@ def motor_envelope(bank, n: int = 201) -> dict[str, Any]:
 
 
 def record_episode(env, policy, seed: int) -> dict[str, Any]:
-    """One episode with the per-motor channels and bus power recorded each control step."""
+    """One episode (:func:`agents.rollout.run_episode`) with the per-motor channels and bus
+    power recorded each control step."""
     u = env.unwrapped
-    obs, info = env.reset(seed=seed)
-    _reset_policy(policy, seed)
     series: dict[str, list] = {k: [] for k in CHANNELS}
     series.update(time=[], bus_power=[], distance_made_good=[])
     source: dict[str, str] = {}
-    ret, terminated, truncated = 0.0, False, False
-    while not (terminated or truncated):
-        obs, reward, terminated, truncated, info = env.step(_act(policy, obs, info))
-        ret += float(reward)
+    last: dict[str, Any] = {}
+
+    def on_step(info) -> None:
         readout = None
         for ch in CHANNELS:
             key = INFO_KEYS[ch]
@@ -110,12 +109,14 @@ def record_episode(env, policy, seed: int) -> dict[str, Any]:
         series["time"].append(float(info["time"]))
         series["bus_power"].append(float(info["power"]))
         series["distance_made_good"].append(float(info["distance_made_good"]))
+        last["energy_regen"] = float(info.get("energy_regen", 0.0))
+
+    ep = run_episode(env, policy, seed, record=False, on_step=on_step)
     out = {k: np.asarray(v) for k, v in series.items()}
-    out.update(seed=int(seed), success=bool(info.get("is_success", False)), ret=ret,
-               energy=float(info["energy"]), energy_regen=float(info.get("energy_regen", 0.0)),
-               distance_made_good=float(info["distance_made_good"]),
-               cost_of_transport=info.get("episode_cost_of_transport"),
-               failure=info.get("failure"), source=source)
+    out.update(seed=int(seed), success=ep["success"], ret=ep["return"], energy=ep["energy"],
+               energy_regen=last.get("energy_regen", 0.0),
+               distance_made_good=ep["distance_made_good"],
+               cost_of_transport=ep["cost_of_transport"], failure=ep["failure"], source=source)
     return out
 
 

@@ -236,7 +236,8 @@ def test_switchback_policy_zigzags_to_the_goal_and_costs_more_when_skid_steered(
     import gymnasium as gym
 
     import wtim_gym  # noqa: F401
-    from agents.heuristics import make_policy, run_episode
+    from agents.heuristics import make_policy
+    from agents.rollout import run_episode
 
     env = gym.make("wtim_gym/SlopeTraversal-v0", slope_deg=4.0, terrain_size=[16.0, 12.0],
                    max_episode_steps=1200)

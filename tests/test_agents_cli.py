@@ -71,6 +71,6 @@ def test_json_outputs_are_strict_json(capsys):
     def refuse(constant):
         raise ValueError(f"non-strict JSON constant {constant}")
 
-    summary = json.loads(out, parse_constant=refuse)
+    summary = json.loads(out, parse_constant=refuse)["summary"]
     assert summary["success_rate"] == 0.0
-    assert summary["energy_per_metre_success"] is None and summary["time_to_goal"] is None
+    assert summary["energy_per_metre"] is None and summary["time_to_goal"] is None

@@ -813,7 +813,8 @@ def test_sinkage_escape_is_a_benchmark_at_the_defaults(seed):
     """The task's calibration (docs/environments.md, converged in the physics step): full
     throttle digs in and never leaves its holes; the slip-limiting controller drives out in
     about 5 s."""
-    from agents.heuristics import make_policy, run_episode
+    from agents.heuristics import make_policy
+    from agents.rollout import run_episode
 
     env = _make("wtim_gym/SinkageEscape-v0")
     try:
@@ -829,7 +830,8 @@ def test_sinkage_escape_is_a_benchmark_at_the_defaults(seed):
 def test_slope_traversal_slip_control_saves_energy_at_the_defaults():
     """SlopeTraversal's calibration: both reach the goal, the slip controller at less energy per
     metre than full throttle (199 vs 222 J/m over seeds 0..9)."""
-    from agents.heuristics import make_policy, run_episode
+    from agents.heuristics import make_policy
+    from agents.rollout import run_episode
 
     env = _make("wtim_gym/SlopeTraversal-v0")
     try:

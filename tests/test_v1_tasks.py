@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import wtim_gym  # noqa: F401  (registers the environments)
-from agents.heuristics import make_policy, run_episode
+from agents.heuristics import make_policy
+from agents.rollout import run_episode
 
 V1 = "wtim_gym/SinkageEscape-v1"
 LADDER_SEEDS = range(3000, 3010)
