@@ -93,8 +93,8 @@ class Policy:
         self.control = u.config["control"]
         self.control_period = 1.0 / float(u.config["control_rate"])
         cfg = u.rover_cfg
-        self.omega_nom = float(u._omega_max)
-        self.torque_max = np.asarray(u._torque_max, dtype=float)
+        self.omega_nom = u.wheel_speed_scale
+        self.torque_max = u.wheel_torque_scale
         driven = cfg.driven_wheels
         self.radius = np.array([w.radius for w in driven])
         self.side = np.array([1.0 if w.side == "left" else -1.0 for w in driven])

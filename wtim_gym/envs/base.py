@@ -601,6 +601,18 @@ class RoverEnv(gym.Env):
                       "info['diverged'] = True), the observation returned is the last finite "
                       "one and non-finite reward terms count 0", RuntimeWarning, stacklevel=4)
 
+    @property
+    def wheel_speed_scale(self) -> float:
+        """Wheel speed [rad/s] that a drive command of 1 asks for under ``control="speed"``
+        (the rover's nominal wheel speed); the observation's wheel speeds are divided by it."""
+        return float(self._omega_max)
+
+    @property
+    def wheel_torque_scale(self) -> np.ndarray:
+        """Wheel torque [N m] per driven wheel that a drive command of 1 asks for under
+        ``control="torque"``: each motor's k_t · I_max · gear ratio · efficiency (a copy)."""
+        return self._torque_max.copy()
+
     def command_from_wheels(self, wheels: np.ndarray) -> np.ndarray:
         """The drive part of an action (its first :attr:`n_command` entries) that commands the
         driven wheels ``wheels`` (action units, one per driven wheel): the same for
@@ -756,7 +768,7 @@ class RoverEnv(gym.Env):
             return self.sim.render(self.config["render_width"], self.config["render_height"])
         # human: the GUI shows the client; keep the camera on the rover and the ruts fresh
         sim = self.sim
-        if sim._heightfield_dirty:
+        if sim.heightfield_stale:
             sim.refresh_heightfield()
         sim.p.resetDebugVisualizerCamera(3.0, 45.0, -25.0, sim.base_position(),
                                          physicsClientId=sim.cid)

@@ -294,16 +294,15 @@ class SinkageEscapeEnv(RoverEnv):
         c = self.config
         sim, t = self.sim, self.terrain
         X, Y = np.meshgrid(*t.cell_xy())
-        states = sim.p.getLinkStates(sim.rover.body, sim._wheel_links, computeForwardKinematics=1,
-                                     physicsClientId=sim.cid)
+        centres = sim.wheel_positions()
         depth = []
-        for ws, st in zip(self.rover_cfg.wheels, states, strict=True):
+        for ws, st in zip(self.rover_cfg.wheels, centres, strict=True):
             r, b = ws.radius, ws.width
             d = (self._trap["start_sinkage"]
                  + self.np_random.uniform(-1, 1) * c["start_sinkage_jitter"]) * r
             d = max(0.0, d)
             depth.append(d)
-            cx, cy = st[0][0], st[0][1]
+            cx, cy = st[0], st[1]
             # the hole: the rut behind the wheel at depth d (from the trench's start) and in
             # front of it a raised-cosine wall up to the undisturbed surface whose steepest
             # slope is ``start_wall_deg`` (WTIM measures sinkage from the surface under the

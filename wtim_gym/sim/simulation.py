@@ -330,7 +330,7 @@ class Simulation:
     def _heightfield_data(self) -> list[float]:
         # Bullet centres the shape on its height range and keeps the original bounding box when
         # updated in place, so two sentinel corner samples pin the range at +-1 m around the
-        # terrain (docs: pybullet-facts.md, heightfields).
+        # terrain (PyBullet's heightfield behaviour, measured; docs/physics.md).
         h = self.terrain.heights.copy()
         lo, hi = self._hf_range
         h[0, 0], h[-1, -1] = lo, hi
@@ -342,6 +342,12 @@ class Simulation:
         for link in range(-1, self.p.getNumJoints(body, physicsClientId=cid)):
             self.p.setCollisionFilterPair(body, self._terrain_body, link, -1, 0,
                                           physicsClientId=cid)
+
+    @property
+    def heightfield_stale(self) -> bool:
+        """True if the soil (ruts) changed since Bullet's heightfield was last copied from it
+        (:meth:`refresh_heightfield`); the heightfield is only drawn, never collided with."""
+        return bool(self._heightfield_dirty)
 
     def refresh_heightfield(self) -> None:
         """Copy the soil state (ruts) into Bullet's heightfield (for rendering); build it if
@@ -925,6 +931,13 @@ class Simulation:
     def roll_pitch_yaw(self) -> np.ndarray:
         """(roll, pitch, yaw) of the base [rad] (Bullet's x-y-z Euler angles)."""
         return np.array(self.snapshot().rpy)
+
+    def wheel_positions(self) -> np.ndarray:
+        """(n_wheels, 3) world positions [m] of the wheel centres (each wheel link's centre of
+        mass, which is its axle centre), in the rover's wheel order (``RoverConfig.wheels``)."""
+        states = self.p.getLinkStates(self.rover.body, self._wheel_links,
+                                      computeForwardKinematics=1, physicsClientId=self.cid)
+        return np.array([st[0] for st in states], dtype=float)
 
     def wheel_speeds(self) -> np.ndarray:
         """Driven wheels' joint speeds [rad/s]."""
