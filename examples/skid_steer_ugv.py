@@ -22,7 +22,7 @@ turning radius (from v/Omega and from a circle fit) and the effective track
 
 the track a no-slip skid-steer vehicle would need to turn at the measured yaw rate Omega with the
 measured wheel speeds, against the geometric track B. Measured skid-steer vehicles have
-B_eff / B = 1.5-1.9 (Husky 1.875, Jackal 1.5; docs: rover-facts). Here the ratio *emerges* from the
+B_eff / B = 1.5-1.9 (Husky 1.875, Jackal 1.5; docs/rovers.md). Here the ratio *emerges* from the
 soil's lateral shear on the scrubbing wheels: no fudge factor is applied anywhere.
 """
 

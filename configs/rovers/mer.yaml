@@ -5,7 +5,7 @@ description: >
   diameter cleated wheels, four steerable corner wheels, rocker differential, one DC motor +
   high-ratio gearbox per wheel.
 source: >
-  rover-facts.md: MER Spirit/Opportunity 174-185 kg, 6 x 0.26 m diameter wheels with cleats,
+  Published (docs/rovers.md): MER Spirit/Opportunity 174-185 kg, 6 x 0.26 m diameter wheels with cleats,
   rocker-bogie, 4 steered, <= 5 cm/s, ~100 W to drive. Lengths (wheelbase 1.10 m, track 1.10 m,
   ground clearance 0.30 m), the mass split and the motor figures are model assumptions (see
   docs/rovers.md), not flight values.

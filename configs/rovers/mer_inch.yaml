@@ -9,7 +9,7 @@ description: >
   cleated wheels, four steered corner wheels, rocker differential, 1500:1 speed-looped motors.
 source: >
   MER's figures as in mer.yaml. The actuated wheelbase follows the inching rovers of Orton,
-  "Inching locomotion for planetary rover mobility", CMU-RI-TR-19-41 (2019) (rover-facts.md:
+  "Inching locomotion for planetary rover mobility", CMU-RI-TR-19-41 (2019) (docs/rovers.md:
   inching beats rolling in loose soil once slip exceeds ~20 %); the slide's stroke, force and
   rate are model assumptions, not a flight design.
 notes: >

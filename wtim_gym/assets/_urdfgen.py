@@ -225,7 +225,7 @@ def _wheel(name: str, radius: float, width: float, mass: float, material="dark")
 # ----------------------------------------------------------------------------------------------
 
 #: Husky-class 4-wheel skid-steer rover. Wheel and geometry figures: Clearpath Husky URDF and spec
-#: sheet (rover-facts.md): r 0.1651 m, width 0.1143 m, wheelbase 0.512 m, track 0.571 m, wheel mass
+#: sheet (docs/rovers.md): r 0.1651 m, width 0.1143 m, wheelbase 0.512 m, track 0.571 m, wheel mass
 #: 2.637 kg (Husky URDF), ground clearance 0.13 m; chassis mass chosen so the total is 50.0 kg.
 HUSKY = dict(
     wheel_radius=0.1651, wheel_width=0.1143, wheel_mass=2.637,
@@ -257,7 +257,7 @@ def husky() -> tuple[list[Link], list[Joint], str]:
 
 
 #: MER-class rocker-bogie rover (scaled). Published: mass 174-185 kg, six 0.26 m diameter wheels,
-#: four steered corner wheels, rocker-bogie with a differential (rover-facts.md). The lengths and
+#: four steered corner wheels, rocker-bogie with a differential (docs/rovers.md). The lengths and
 #: the mass split below are model assumptions (documented in docs/rovers.md), chosen so that on
 #: level ground each wheel carries one sixth of the weight: the rocker pivot sits above the point
 #: that splits front wheel : bogie pivot as 2 : 1 and the bogie pivot midway between its wheels.

@@ -198,7 +198,7 @@ class SpeedLoopGains:
 
 
 def magmotor_s28_like(**overrides: Any) -> MotorParams:
-    """A 24 V brushed DC motor of the Magmotor S28 class (rover-facts.md, datasheet figures).
+    """A 24 V brushed DC motor of the Magmotor S28 class (datasheet figures; docs/rovers.md).
 
     k_t = 0.11 N m/A, R = 0.32 ohm, 24 V: no-load 24 / 0.11 = 218.2 rad/s (2083 rpm; datasheet
     2087 rpm), stall 0.11 * 24 / 0.32 = 8.25 N m at 75 A (datasheet ~8.2 N m). Direct drive

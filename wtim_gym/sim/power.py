@@ -22,7 +22,7 @@ Definitions (all SI; P_i = V_i I_i is the electrical power of motor i from
   height increments.
 * Energy per metre ``E / d`` [J/m]; cost of transport ``CoT = E / (m g d)`` [-]; energy per metre
   climbed ``E / h`` [J/m]. By default these use the propulsion energy without regeneration (the
-  hotel load is reported separately, rover-facts.md); ``include_hotel=True`` uses the total and
+  hotel load is reported separately, docs/rovers.md); ``include_hotel=True`` uses the total and
   ``regen=True`` credits regeneration. Zero distance gives ``inf`` (``nan`` for zero energy too).
 """
 

@@ -45,8 +45,8 @@ class SoilMemory:
     Attributes:
         dig_rate: depth excavated per metre of slip travel (|ωy r − vx|·t) at slip 1 [m/m];
             0 turns digging off. Calibrated against MER's measured 1–5 mm of extra sinkage per
-            metre of near-100 %-slip wheel travel (docs/rover-facts: Spirit at Troy, Opportunity
-            at Purgatory) scaled to loose sand.
+            metre of near-100 %-slip wheel travel (Spirit at Troy, Opportunity at Purgatory;
+            docs/rovers.md) scaled to loose sand.
         dig_slip0: slip ratio below which nothing is excavated [-].
         max_dig: deepest excavation below the undisturbed surface [m].
         spoil_length: spoil lands over this many wheel radii behind the contact patch [-].

@@ -5,7 +5,7 @@
  * raw list PyBullet's getLinkStates returns and gives back tuples ready for applyExternalForce;
  * `deform` updates ruts and digging; `belly` gives the soil's pressure on the chassis.  Parsing
  * Python tuples in C and returning tuples avoids small-array numpy work, which costs more than
- * Bullet's own step (docs/architecture.md). */
+ * Bullet's own step (docs/simulation.md). */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #define NPY_NO_DEPRECATED_API NPY_1_20_API_VERSION
