@@ -56,13 +56,8 @@ class SinkageEscapeEnv(RoverEnv):
     in high slip. Loose soil remembers (``docs/physics.md``): wheels slipping above the
     ``memory.dig_slip0`` threshold excavate their patch and throw the spoil back, so full
     throttle digs the rover deeper (the MER experience at Troy and Purgatory); slip-aware
-    driving climbs out. Calibrated for the Husky, whose torque-limited wheels spin up at full
-    throttle; MER's speed-looped wheels follow the same slip and sinkage path at any constant
-    command in this rate-independent soil, and the task is not calibrated for MER. For the
-    6-wheel rover a gait separates the policies: ``wtim_gym/SinkageEscapeInching-v0``
-    (``configs/envs/sinkage_escape_inching.yaml``) is a trap for MER with an actuated wheelbase
-    (``rover="mer_inch"``) in which full throttle digs in and out of which inching
-    (``agents.heuristics.InchingPolicy``) climbs (``docs/environments.md``).
+    driving climbs out. Calibrated for the Husky (not for MER: its trap is
+    ``wtim_gym/SinkageEscapeInching-v0``; why, ``docs/environments.md``).
 
     **Goal and success.** The base's centre of mass reaches ``x >= goal_x`` (firm ground,
     ``exit_margin`` m beyond the trench): ``terminated = True, info["is_success"] = True``.
@@ -91,32 +86,23 @@ class SinkageEscapeEnv(RoverEnv):
 
     **Termination**: success, tipped over, left the terrain (``info["off_terrain"]``), or the
     physics diverged (``info["diverged"]``, with the tip penalty; :class:`RoverEnv`'s doc).
-    **Truncation**: ``max_episode_steps = 600`` (30 s at
-    the default 20 Hz) in the registration (1200 while the slip controller crept out over the
-    old belly friction in 22–28 s).
+    **Truncation**: ``max_episode_steps = 600`` (30 s at the default 20 Hz) in the
+    registration.
 
     **Task config keys** (besides :class:`~wtim_gym.envs.base.RoverEnv`'s):
     ``firm_soil`` (``"wong_lete_sand"``), ``trap_soil`` (``"lunar_nominal"``: loose regolith,
     static Husky sinkage 28 mm), ``trap_n1`` (1.2, Ding's slip-sinkage coefficient n = n0 +
     n1·|s| given to the trap soil, with the slip in it relaxed over ``slip_sinkage_length`` = 1
-    wheel radius of travel: Husky steady sinkage 2.2× the static 28 mm at s = 0.3, 3.9× at
-    s = 0.6 — inside Ding et al.'s measured 3–7× — and at s = 0.9 the wheel cannot carry its
-    load above hf = r; drawbar pull / weight +0.11 at s = 0.3, 0.01 at s = 0.6, so a wheel at
-    full spin digs in and cannot pull. With 0.7 (2.5× at s = 0.6) full throttle accelerated out
-    once the slip was relaxed; the trap held it only through the instantaneous law's one-step
-    collapse of the soil at spin-up, docs/environments.md), ``trap_length`` (5.0 m; the
-    rover starts in its middle, so 2.5 m of trap + ``exit_margin`` to the goal),
-    ``exit_grade`` (1.0 m, at most half the trap_length; 0: an abrupt edge, where the rover's
-    own ruts — each following wheel sinks again from the rut floor, ~2× the front wheels'
-    depth, docs/physics.md — end in a 70–100 mm step on which the belly high-centres every
-    controller),
+    wheel radius of travel: Husky steady sinkage 3.9× the static at s = 0.6, so a wheel at full
+    spin digs in and cannot pull), ``trap_length`` (5.0 m; the rover starts in its middle, so
+    2.5 m of trap + ``exit_margin`` to the goal), ``exit_grade`` (1.0 m, at most half the
+    trap_length; 0: an abrupt edge, on which the belly high-centres every controller),
     ``exit_margin`` (1.0 m), ``start_sinkage`` (0.05 r: the extra depth of the start hole and
     rut below the surface, randomised ±``start_sinkage_jitter`` = 0.03 r per wheel),
     ``start_wall_deg`` (15°: steepest slope of the hole's front wall, a raised-cosine ramp),
-    ``memory`` (SoilMemory fields; default dig_rate 4e-3 m per metre of slip travel — twice
-    MER's upper 2 mm/m, for loose regolith — dig_slip0 0.2, max_dig 0.3 m, spoil_length 1,
-    compaction False: the calibration's; True keeps the multi-pass compaction memory, with
-    which the rear wheels run in the front ones' ruts instead of sinking again, not calibrated),
+    ``memory`` (SoilMemory fields; default dig_rate 4e-3 m per metre of slip travel,
+    dig_slip0 0.2, max_dig 0.3 m, spoil_length 1, compaction False: the calibration's; True
+    keeps the multi-pass compaction memory, not calibrated),
     ``trap_ranges`` ({}: v0's one trap; v1 draws three of them): a mapping of trap parameters
     to (lo, hi) ranges drawn uniformly per episode from its seed, in this order —
     ``trap_length`` [m, within trap_length's range; the terrain and the exit_margin are
