@@ -55,7 +55,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -473,7 +473,8 @@ class InchingPolicy(Policy):
         return self._action(drive, steer, target / self.stroke)
 
 
-POLICIES: dict[str, type[Policy]] = {
+#: ``make_policy`` names -> the class (or, for ``random``, the factory) that builds the policy.
+POLICIES: dict[str, Callable[..., Any]] = {
     "naive": ConstantPolicy,
     "constant": ConstantPolicy,
     "random": _random_policy,
@@ -484,7 +485,7 @@ POLICIES: dict[str, type[Policy]] = {
 }
 
 
-def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
+def make_policy(name: str, env: Any, **kwargs: Any) -> Any:
     """A heuristic policy by name (``naive``, ``constant``, ``random``, ``slip``,
     ``pushroll``, ``switchback``, ``inch``) for ``env`` (a Gymnasium env, wrapped or not);
     kwargs go to its class."""
