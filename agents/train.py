@@ -218,9 +218,13 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
 
 
 # ---------------------------------------------------------------------------------- train
-def _make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | None,
-                 info_keywords: tuple[str, ...],
-                 wrapper: tuple[str, dict[str, Any]] | None = None):
+def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | None,
+                info_keywords: tuple[str, ...],
+                wrapper: tuple[str, dict[str, Any]] | None = None):
+    """A builder of one training env (picklable with cloudpickle, as SB3 pickles env builders):
+    ``gym.make(env_id, **env_kwargs)`` in SB3's ``Monitor`` (logging ``info_keywords`` at each
+    episode's end to ``monitor_file``, or nowhere if None), then ``wrapper`` (an
+    ``env_wrapper`` spec of :mod:`agents.wrappers`)."""
     def _init():
         from stable_baselines3.common.monitor import Monitor
 
@@ -273,7 +277,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     env_kwargs = hp["env_kwargs"]
     info_kw = tuple(hp["monitor_kwargs"].get("info_keywords", MONITOR_INFO_KEYS))
     (out / "monitor").mkdir(exist_ok=True)
-    fns = [_make_env_fn(env_id, env_kwargs, str(out / "monitor" / str(i)), info_kw,
+    fns = [make_env_fn(env_id, env_kwargs, str(out / "monitor" / str(i)), info_kw,
                         hp["wrapper"]) for i in range(n_envs)]
     if vec_env == "batched":
         from agents.vec_env import BatchedSubprocVecEnv

@@ -93,6 +93,8 @@ def _jitter_start_pose(request: pytest.FixtureRequest, monkeypatch: pytest.Monke
     _pass_offset[:] = 0.0
     if request.node.get_closest_marker("symmetric_start"):
         return  # holds only at its exactly symmetric start (the marker's reason says why)
+    if request.node.get_closest_marker("cross_process"):
+        return  # worker processes would not see the patch: compare unperturbed with unperturbed
     digest = hashlib.sha256(f"{JITTER_SEED}:{request.node.nodeid}".encode()).digest()
     rng = np.random.default_rng(int.from_bytes(digest[:8], "little"))
     _pass_offset[:] = rng.uniform(-1.0, 1.0, 3) * JITTER

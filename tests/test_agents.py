@@ -341,8 +341,14 @@ def test_train_refuses_an_unknown_algorithm(tmp_path):
     p.with_suffix(".json").read_text()).get("evaluation_100", {})], ids=lambda p: p.stem)
 def test_pretrained_model_reproduces_its_recorded_episodes(path):
     """A shipped model run as its .json says (``agents.evaluate``, deterministic, the protocol's
-    seeds) reaches the recorded outcome on the first protocol seeds, and its returns agree to
-    2 % (a change of the trajectories' last bits moves them far less; docs/reproducibility.md)."""
+    seeds) reaches the recorded outcome on each of the first five protocol seeds, and the mean
+    return of the five agrees with the recorded one to 5 %.
+
+    Why the mean and not each episode: under a 1e-12 start perturbation (docs/benchmark.md,
+    ``agents.perturbation``) TractionControl-v1's model moves one episode's return by up to
+    2.2 (10 %), the mean of five by at most 0.5 (2 %); SinkageEscape-v1's by 0.4 and 0.07,
+    SlopeTraversal-v1's by 0.02 and 0.002. No outcome of these five seeds flipped in any
+    perturbed variant."""
     pytest.importorskip("stable_baselines3")
     from agents.evaluate import make_env, make_policy, run_episode
 
@@ -350,9 +356,11 @@ def test_pretrained_model_reproduces_its_recorded_episodes(path):
     env = make_env(meta["env_id"], {})
     pol = make_policy(str(path), env)
     try:
-        for rec in meta["evaluation_100"]["first_episodes"][:3]:
-            got = run_episode(env, pol, rec["seed"], record=False)
-            assert got["success"] == rec["success"], rec
-            assert got["return"] == pytest.approx(rec["return"], rel=0.02, abs=0.5), rec
+        recs = meta["evaluation_100"]["first_episodes"][:5]
+        got = [run_episode(env, pol, rec["seed"], record=False) for rec in recs]
+        assert [g["success"] for g in got] == [r["success"] for r in recs]
+        mean_got = float(np.mean([g["return"] for g in got]))
+        mean_rec = float(np.mean([r["return"] for r in recs]))
+        assert mean_got == pytest.approx(mean_rec, rel=0.05, abs=0.5), (got, recs)
     finally:
         env.close()

@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
-from agents.train import _make_env_fn  # noqa: E402
+from agents.train import make_env_fn  # noqa: E402
 from agents.vec_env import BatchedSubprocVecEnv, split_evenly  # noqa: E402
 
 ENV_ID = "wtim_gym/SinkageEscape-v1"
@@ -20,7 +20,7 @@ SHORT = {"max_episode_steps": 7}
 
 
 def _fns(n: int, kwargs=SHORT):
-    return [_make_env_fn(ENV_ID, kwargs, None, ()) for _ in range(n)]
+    return [make_env_fn(ENV_ID, kwargs, None, ()) for _ in range(n)]
 
 
 def test_split_evenly_covers_every_index_once():
@@ -36,6 +36,11 @@ def test_split_evenly_covers_every_index_once():
         split_evenly(3, 0)
 
 
+CROSS_PROCESS = pytest.mark.cross_process(
+    "DummyVecEnv steps in this process, the batched workers in their own")
+
+
+@CROSS_PROCESS
 def test_batched_steps_are_dummy_vec_env_steps():
     """Same seeds and actions: the same observations, rewards, dones and infos, step by step,
     through auto-resets (episodes of 7 steps) and a re-seeded reset."""
@@ -96,7 +101,7 @@ def test_attribute_access_reaches_the_right_envs():
 
 
 def test_a_worker_error_is_raised_in_the_main_process():
-    bad = [_make_env_fn(ENV_ID, {"trap_ranges": {"trap_length": [1.0, 0.5]}}, None, ())]
+    bad = [make_env_fn(ENV_ID, {"trap_ranges": {"trap_length": [1.0, 0.5]}}, None, ())]
     with pytest.raises(RuntimeError, match="worker failed"):
         BatchedSubprocVecEnv(bad, n_workers=1)
     venv = BatchedSubprocVecEnv(_fns(2), n_workers=2)
@@ -110,6 +115,7 @@ def test_a_worker_error_is_raised_in_the_main_process():
         venv.close()
 
 
+@CROSS_PROCESS
 def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
     """agents.train's run does not depend on the vectorisation: the same model parameters and
     normalisation statistics after two PPO updates."""
