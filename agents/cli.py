@@ -3,6 +3,7 @@
 * count arguments (``--episodes``, ``--n-envs``, ...) that argparse itself checks, so that
   ``--episodes 0`` is a usage error instead of an empty table of NaNs or an ``IndexError``;
 * :func:`jsonable`: results as strict JSON (non-finite numbers as null);
+* :func:`fmt_or_dash`: a table cell of a number that may be missing (None or non-finite: "–");
 * :func:`run`: errors in what the user gave (a bad config value, an unknown environment id, a
   missing file, malformed JSON) are printed as one line, ``<prog>: error: <message>``, with exit
   status 2, as argparse does for its own errors. Set ``WTIM_GYM_TRACEBACK=1`` to get the
@@ -20,7 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-__all__ = ["USER_ERRORS", "jsonable", "non_negative_int", "positive_int", "run"]
+__all__ = ["USER_ERRORS", "fmt_or_dash", "jsonable", "non_negative_int", "positive_int", "run"]
 
 #: Exceptions that describe a problem with the user's input rather than a bug: ValueError (which
 #: includes json.JSONDecodeError and wtim_gym.config.ConfigNotFoundError), missing files, and
@@ -62,6 +63,14 @@ def run(parser: argparse.ArgumentParser, body: Callable[[argparse.Namespace], in
             msg = f"{msg}: {exc.filename}"
         parser.exit(2, f"{parser.prog}: error: {msg}\n")
         raise AssertionError("unreachable") from None  # parser.exit raises SystemExit
+
+
+def fmt_or_dash(value: float | None, spec: str = "{:.2f}", scale: float = 1.0) -> str:
+    """``spec.format(scale * value)``, or "–" if ``value`` is None or not finite (a J/m with no
+    distance made, a time to goal never reached)."""
+    if value is None or not math.isfinite(float(value)):
+        return "–"
+    return spec.format(scale * value)
 
 
 def jsonable(obj: Any) -> Any:

@@ -24,13 +24,15 @@ in a few seconds.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, run
 
 __all__ = ["demo", "main"]
@@ -48,6 +50,18 @@ def _save_gif(frames: list[np.ndarray], path: Path, fps: float) -> None:
                    duration=int(round(1000.0 / fps)), loop=0)
 
 
+def _frame_recorder(env: Any, frames: list[np.ndarray]) -> Callable[[Any], None]:
+    """An ``on_step`` hook that appends ``env.render()`` to ``frames`` at :data:`GIF_RATE`."""
+    every = max(1, int(round(env.unwrapped.config["control_rate"] / GIF_RATE)))
+    step = itertools.count(1)
+
+    def on_step(info: Any) -> None:
+        if next(step) % every == 0:
+            frames.append(env.render())
+
+    return on_step
+
+
 def demo(seed: int = 2000, out: str | Path = "wtim_output/demo",
          gif: bool = True) -> dict[str, Any]:
     """Run the demo (the module docstring says what); returns what ``results.json`` holds."""
@@ -59,37 +73,28 @@ def demo(seed: int = 2000, out: str | Path = "wtim_output/demo",
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    results: dict[str, Any] = {"env_id": ENV_ID, "seed": int(seed), "controllers": {}}
+    episodes: dict[str, dict[str, Any]] = {}
     frames: list[np.ndarray] = []
+    trap: dict[str, float] = {}
     for label, spec in CONTROLLERS.items():
         record_gif = gif and spec == "heuristic:slip"
         env = gym.make(ENV_ID, render_mode="rgb_array" if record_gif else None)
         try:
-            every = max(1, int(round(env.unwrapped.config["control_rate"] / GIF_RATE)))
-            steps = [0]
-
-            def on_step(info: Any, env: Any = env, every: int = every,
-                        steps: list[int] = steps, record: bool = record_gif) -> None:
-                steps[0] += 1
-                if record and steps[0] % every == 0:
-                    frames.append(env.render())
-
-            episode = run_episode(env, make_policy(spec, env, seed=seed), seed,
-                                  on_step=on_step)
-            results["trap"] = env.unwrapped.trap_parameters()
+            on_step = _frame_recorder(env, frames) if record_gif else None
+            episodes[label] = run_episode(env, make_policy(spec, env, seed=seed), seed,
+                                          on_step=on_step)
+            trap = env.unwrapped.trap_parameters()
         finally:
             env.close()
-        results["controllers"][label] = {"summary": None, "episodes": [episode]}
-    plot_traces(results["controllers"], out / "traces.png",
+    plot_traces({k: {"episodes": [e]} for k, e in episodes.items()}, out / "traces.png",
                 title=f"{ENV_ID}, seed {seed}")
     files = ["traces.png"]
-    if gif and frames:
+    if frames:
         _save_gif(frames, out / "escape.gif", GIF_RATE)
         files.append("escape.gif")
-    slim = {k: {kk: vv for kk, vv in v["episodes"][0].items() if kk != "trace"}
-            for k, v in results["controllers"].items()}
-    record = {"env_id": ENV_ID, "seed": int(seed), "trap": results["trap"], "episodes": slim,
-              "files": files}
+    record = {"env_id": ENV_ID, "seed": int(seed), "trap": trap, "files": files,
+              "episodes": {k: {kk: v for kk, v in e.items() if kk != "trace"}
+                           for k, e in episodes.items()}}
     (out / "results.json").write_text(json.dumps(jsonable(record), indent=1) + "\n")
     return record
 
@@ -98,10 +103,9 @@ def _table(record: dict[str, Any]) -> str:
     lines = ["| controller | success | time to goal [s] | made good [m] | energy [J] | E/m [J/m] |",
              "|---|---|---:|---:|---:|---:|"]
     for label, e in record["episodes"].items():
-        ttg = "–" if e["time_to_goal"] is None else f"{e['time_to_goal']:.1f}"
-        epm = "–" if e["energy_per_metre"] is None else f"{e['energy_per_metre']:.0f}"
-        lines.append(f"| {label} | {'yes' if e['success'] else 'no'} | {ttg} "
-                     f"| {e['distance_made_good']:.2f} | {e['energy']:.0f} | {epm} |")
+        lines.append(f"| {label} | {'yes' if e['success'] else 'no'} "
+                     f"| {_f(e['time_to_goal'], '{:.1f}')} | {e['distance_made_good']:.2f} "
+                     f"| {e['energy']:.0f} | {_f(e['energy_per_metre'], '{:.0f}')} |")
     return "\n".join(lines)
 
 
@@ -111,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=2000, help="the episode's seed (its trap)")
     ap.add_argument("--out", default="wtim_output/demo", help="output folder")
     ap.add_argument("--no-gif", action="store_true", help="skip the rendered GIF")
-    return run(ap, lambda args: _run(args), argv)
+    return run(ap, _run, argv)
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -60,6 +60,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, positive_int, run
 from agents.rollout import RandomPolicy, evaluate_policy
 
@@ -527,10 +528,6 @@ def evaluate(env_id: str, policy: str, episodes: int = 20, seed: int = 0,
             "wall_time": wall, **result}
 
 
-def _f(value: float | None, fmt: str, scale: float = 1.0) -> str:
-    return "–" if value is None else format(scale * value, fmt)
-
-
 def _parse_value(text: str) -> Any:
     try:
         return json.loads(text)
@@ -592,11 +589,11 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
           f"seeds {s['seeds'][0]}..{s['seeds'][1]}")
     print("| success | return | energy [J] | made good [m] | J/m (all) | J/m (succ.) "
           "| CoT (succ.) | time to goal [s] | mean slip | peak sinkage [mm] |")
-    print(f"| {100 * m['success_rate']:.0f} % | {_f(m['return'], '.2f')} "
-          f"| {_f(m['energy'], '.0f')} | {_f(m['distance_made_good'], '.2f')} "
-          f"| {_f(m['energy_per_metre_all'], '.0f')} | {_f(m['energy_per_metre'], '.0f')} "
-          f"| {_f(m['cost_of_transport'], '.2f')} | {_f(m['time_to_goal'], '.1f')} "
-          f"| {_f(m['mean_slip'], '.2f')} | {_f(m['peak_sinkage'], '.0f', 1000.0)} |")
+    print(f"| {100 * m['success_rate']:.0f} % | {_f(m['return'])} | {_f(m['energy'], '{:.0f}')} "
+          f"| {_f(m['distance_made_good'])} | {_f(m['energy_per_metre_all'], '{:.0f}')} "
+          f"| {_f(m['energy_per_metre'], '{:.0f}')} | {_f(m['cost_of_transport'])} "
+          f"| {_f(m['time_to_goal'], '{:.1f}')} | {_f(m['mean_slip'])} "
+          f"| {_f(m['peak_sinkage'], '{:.0f}', 1000.0)} |")
     print(f"({s['wall_time']:.1f} s wall)")
     return 0
 

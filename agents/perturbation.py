@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, positive_int, run
 from agents.compare import paired_bootstrap
 
@@ -129,10 +130,6 @@ def perturbation_study(env_id: str, policies: Mapping[str, str], seeds: Sequence
     return {"env_id": env_id, "seeds": [int(seeds[0]), int(seeds[-1])], "jitter": jitter,
             "env_kwargs": kw, "policies": dict(policies), "variants": variants,
             "shifts": shifts, "versus": vs}
-
-
-def _f(v: float | None, fmt: str) -> str:
-    return "–" if v is None or not np.isfinite(v) else fmt.format(v)
 
 
 def format_study(study: Mapping[str, Any]) -> str:

@@ -42,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -50,6 +49,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, positive_int, run
 from agents.evaluate import SB3Policy, _plt, make_env, make_policy
 from agents.rollout import run_episode
@@ -116,6 +116,7 @@ def record_episode(env, policy, seed: int) -> dict[str, Any]:
     out.update(seed=int(seed), success=ep["success"], ret=ep["return"], energy=ep["energy"],
                energy_regen=last.get("energy_regen", 0.0),
                distance_made_good=ep["distance_made_good"],
+               energy_per_metre=ep["energy_per_metre"],
                cost_of_transport=ep["cost_of_transport"], failure=ep["failure"], source=source)
     return out
 
@@ -145,16 +146,15 @@ def _episode_summary(ep: dict[str, Any], bank, dt: float) -> dict[str, Any]:
             "frac_above_current_limit_torque": float(np.mean(np.abs(tau[:, i]) > lim * 0.999)),
         })
     duration = float(ep["time"][-1] - ep["time"][0] + dt) if len(ep["time"]) else 0.0
-    cot = ep["cost_of_transport"]
+    epm = ep["energy_per_metre"]  # agents.rollout's: None below its distance floor
     return {
         "seed": ep["seed"], "success": ep["success"], "return": ep["ret"],
         "failure": ep["failure"], "duration": duration, "steps": int(len(ep["time"])),
         "energy": ep["energy"], "energy_regen": ep["energy_regen"],
         "distance_made_good": dmg,
-        "energy_per_metre": ep["energy"] / dmg if dmg >= 0.05 else None,
-        "wh_per_100m": ep["energy"] / dmg / 36.0 if dmg >= 0.05 else None,
-        "cost_of_transport": float(cot) if cot is not None and math.isfinite(cot)
-        and dmg >= 0.05 else None,
+        "energy_per_metre": epm,
+        "wh_per_100m": epm / 36.0 if epm is not None else None,
+        "cost_of_transport": ep["cost_of_transport"],
         "mean_bus_power": float(np.mean(ep["bus_power"])) if len(ep["bus_power"]) else None,
         "peak_bus_power": float(np.max(ep["bus_power"])) if len(ep["bus_power"]) else None,
         "peak_torque": max(m["peak_torque"] for m in per_motor),
@@ -255,10 +255,6 @@ def power_report(env_id: str, policy_spec: str, out: str | Path, *, seeds: Seque
     (out / "power_report.json").write_text(json.dumps(jsonable(data)))
     (out / "power_report.md").write_text(_markdown(data))
     return data
-
-
-def _f(v, fmt="{:.2f}"):
-    return "–" if v is None else fmt.format(v)
 
 
 def _markdown(d: dict[str, Any]) -> str:
