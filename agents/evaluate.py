@@ -54,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, positive_int, run
 from agents.rollout import (  # noqa: F401  (MIN_DISTANCE: part of this module's API)
     MIN_DISTANCE,
@@ -226,6 +227,7 @@ def make_policy(spec: str, env, seed: int = 0):
 
 
 # ---------------------------------------------------------------------------------- tables
+#: Columns of the results table: (summary key, header, format[, scale]).
 COLUMNS = [
     ("success_rate", "success", "{:.0%}"),
     ("time_to_goal", "time to goal [s]", "{:.1f}"),
@@ -236,18 +238,10 @@ COLUMNS = [
     ("cost_of_transport", "CoT (succ.)", "{:.2f}"),
     ("mean_slip", "mean slip", "{:.2f}"),
     ("peak_slip", "peak slip", "{:.2f}"),
-    ("peak_sinkage", "peak sinkage [cm]", None),
+    ("peak_sinkage", "peak sinkage [cm]", "{:.1f}", 100.0),
     ("peak_current", "peak current [A]", "{:.1f}"),
     ("return", "return", "{:.1f}"),
 ]
-
-
-def _fmt(key: str, fmt: str | None, v) -> str:
-    if v is None:
-        return "–"
-    if key == "peak_sinkage":
-        return f"{100 * v:.1f}"
-    return fmt.format(v)
 
 
 def format_markdown(results: dict[str, dict[str, Any]], title: str | None = None) -> str:
@@ -257,7 +251,7 @@ def format_markdown(results: dict[str, dict[str, Any]], title: str | None = None
     lines.append("|---|" + "---:|" * len(COLUMNS))
     for label, res in results.items():
         s = res["summary"]
-        lines.append(f"| {label} | " + " | ".join(_fmt(k, f, s.get(k)) for k, _, f in COLUMNS)
+        lines.append(f"| {label} | " + " | ".join(_f(s.get(c[0]), *c[2:]) for c in COLUMNS)
                      + " |")
     return "\n".join(lines) + "\n"
 
