@@ -7,10 +7,10 @@ envs one after the other and answers with one message: the stacked observations,
 done flags and infos of its slice.
 
 Why: SB3's ``SubprocVecEnv`` runs one process per env and exchanges two messages per env per
-step. With 8 envs on 2 cores that is 8 processes competing for 2 cores and 16 pipe round trips
-per vector step, and it trained no faster than ``DummyVecEnv``. With one worker per core the
-physics of the envs runs on both cores, and the inter-process cost is paid once per worker,
-not once per env.
+step; with 8 envs on 2 cores that is 8 processes competing for 2 cores and 16 pipe round trips
+per vector step. With one worker per core the physics of the envs runs on both cores, and the
+inter-process cost is paid once per worker, not once per env. Use one worker per core; the
+measured speeds are in docs/benchmark.md ("Training throughput", ``benchmarks/bench_training.py``).
 
 Semantics are ``DummyVecEnv``'s, env by env, so that a run is the same whichever of the two
 steps it (``tests/test_vec_env.py`` compares them step by step):
