@@ -30,7 +30,7 @@ endif()
 # wtim_gym._wtim_sim: the simulation's per-physics-step hot path (Coupler), on the same core.
 # It is also a PyBullet plugin (wtim_bullet.c) that runs its physics steps through Bullet's C API.
 Python_add_library(_wtim_sim MODULE WITH_SOABI wtim_gym/csrc/python/wtim_sim_module.c
-                   wtim_gym/csrc/python/wtim_bullet.c)
+                   wtim_gym/csrc/python/wtim_bullet.c wtim_gym/csrc/python/wtim_motor_py.c)
 target_link_libraries(_wtim_sim PRIVATE wtim Python::NumPy ${CMAKE_DL_LIBS})
 set_target_properties(_wtim_sim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")

@@ -493,3 +493,66 @@ def test_bank_accepts_per_motor_parameters():
     np.testing.assert_allclose(bank.stall_torque, [a.stall_torque, b.stall_torque], rtol=1e-12)
     np.testing.assert_allclose(bank.no_load_speed, [a.no_load_speed, b.no_load_speed])
     np.testing.assert_allclose(bank.reflected_inertia, [a.reflected_inertia, b.reflected_inertia])
+
+
+# ------------------------------------------------------- one model: libwtim's, through MotorModel
+def test_bank_steps_libwtims_model_and_names_bad_params():
+    """MotorBank steps libwtim's model (wtim_motor.h): a MotorModel built from the bank's
+    parameters gives the same outputs bit for bit; a bad field is refused by name."""
+    from wtim_gym import _wtim_sim
+
+    bank = MotorBank(husky_motor(), 3, SpeedLoopGains(3.0, 30.0))
+    model = _wtim_sim.MotorModel(bank.wtim_params())
+    state = np.zeros((3, len(_wtim_sim.MOTOR_STATE_FIELDS)))
+    w = np.array([0.0, 2.0, -1.0])
+    for _ in range(5):
+        bank.step_speed([5.0, 1.0, -2.0], w, 1e-3)
+        model.step(0, np.array([5.0, 1.0, -2.0]), w, 1e-3, np.zeros(3), state)
+    np.testing.assert_array_equal(bank.torque, state[:, 1])
+    np.testing.assert_array_equal(bank.integrator, state[:, 0])
+    assert set(bank.wtim_params()[0]) == set(_wtim_sim.MOTOR_PARAM_FIELDS)
+    bad = bank.wtim_params()
+    bad[1]["eta"] = 1.5
+    with pytest.raises(ValueError, match=r"params\[1\].*motor\.eta = 1\.5.*\(0, 1\]"):
+        _wtim_sim.MotorModel(bad)
+    del bad[1]["eta"]
+    with pytest.raises(ValueError, match=r"params\[1\] has no field 'eta'"):
+        _wtim_sim.MotorModel(bad)
+
+
+def test_refused_step_leaves_the_state_unchanged():
+    from wtim_gym import _wtim_sim
+
+    model = _wtim_sim.MotorModel(MotorBank(husky_motor(), 2).wtim_params())
+    state = np.zeros((2, len(_wtim_sim.MOTOR_STATE_FIELDS)))
+    model.step(0, np.array([1.0, 1.0]), np.zeros(2), 1e-3, np.zeros(2), state)
+    keep = state.copy()
+    with pytest.raises(ValueError, match="motor 1: cmd = nan"):
+        model.step(0, np.array([1.0, np.nan]), np.zeros(2), 1e-3, np.zeros(2), state)
+    with pytest.raises(ValueError, match="dt = 0 is invalid"):
+        model.step(0, np.ones(2), np.zeros(2), 0.0, np.zeros(2), state)
+    with pytest.raises(ValueError, match="mode = 9 is invalid"):
+        model.step(9, np.ones(2), np.zeros(2), 1e-3, np.zeros(2), state)
+    with pytest.raises(ValueError, match="state must be"):
+        model.step(0, np.ones(2), np.zeros(2), 1e-3, np.zeros(2), np.zeros((2, 3)))
+    np.testing.assert_array_equal(state, keep)
+
+
+def test_semi_implicit_step_is_backward_euler_on_the_wheel():
+    """With a wheel inertia the model steps J dw = dt (tau_u + tau_ext - D dw): the returned
+    torque makes the wheel's speed change equal to that backward-Euler step, so a stiff speed
+    loop holds its command at a step 20x its explicit stability limit."""
+    from wtim_gym import _wtim_sim
+
+    p, gains, J = husky_motor(I_max=math.inf), SpeedLoopGains(kp=20.0, ki=0.0), 0.05
+    bank = MotorBank(p, 1, gains)
+    dt = 20.0 * float(bank.max_stable_dt(J)[0])
+    model = _wtim_sim.MotorModel(bank.wtim_params(J))
+    state = np.zeros((1, len(_wtim_sim.MOTOR_STATE_FIELDS)))
+    w, load = 0.3, -2.0                       # command 0.4 rad/s, inside the linear range
+    for _ in range(200):
+        model.step(0, np.array([0.4]), np.array([w]), dt, np.array([load]), state)
+        w += dt * (state[0, 1] + load) / J
+    # proportional-only loop: the load leaves a steady error, load / D (D at the wheel)
+    d_drive = float(bank.damping("speed")[0][0])
+    assert w == pytest.approx(0.4 + load / d_drive, rel=1e-6)

@@ -1,8 +1,12 @@
-r"""Vectorised DC motor + gearbox model for all wheels of a rover.
+r"""The DC motor + gearbox of each driven wheel: parameters, presets and :class:`MotorBank`.
 
-One :class:`MotorBank` holds ``n`` motors (one per driven wheel) as numpy arrays of shape ``(n,)``;
-a step is a fixed sequence of in-place array operations into preallocated buffers: no per-wheel
-Python loop and no allocation in the stepping path.
+The model is libwtim's, ``wtim_motor.h`` (``wtim_motor_step``): one implementation in C, which
+the simulation steps at the physics rate (``Coupler.drive``, with the wheel's inertia for the
+semi-implicit step) and which :class:`MotorBank` steps for ``n`` motors at once from Python
+(explicit: no wheel inertia). This module validates the parameters (:class:`MotorParams`,
+:class:`SpeedLoopGains`, presets, YAML mappings), hands them to the C model as named fields
+(:meth:`MotorBank.wtim_params`), and gives the analytic helpers (stall torque, damping, stable
+step) that size a drive.
 
 Model (per motor; SI units, wheel side quantities carry the subscript w)
 ------------------------------------------------------------------------
@@ -63,7 +67,10 @@ geared motors; with an explicit coupling a free wheel needs ``dt < J (1/D_d + 1/
 (:meth:`MotorBank.max_stable_dt`, D_d and D_b the driving and back-driven damping of
 :meth:`MotorBank.damping`) with J the wheel's inertia about its axle *including the reflected
 rotor inertia* ``J_rotor N^2`` (:attr:`MotorBank.reflected_inertia`), which usually dominates for
-high gear ratios.
+high gear ratios. The simulation is not bound by it: it steps each motor semi-implicitly with
+its wheel's inertia (``wtimMotor.inertia``; backward Euler on the command law's torque slope and
+the soil's), and there a command beyond the limits does not integrate its speed error further
+(conditional integration, on top of the tracking anti-windup).
 """
 
 from __future__ import annotations
@@ -75,6 +82,7 @@ from typing import Any
 
 import numpy as np
 
+from wtim_gym import _wtim_sim
 from wtim_gym.validation import check_bool, check_real
 
 __all__ = [
@@ -365,50 +373,73 @@ class MotorBank:
         self.k_aw = arr([g.k_aw for g in gains])
         #: Rotor inertia reflected to the wheel, J_r N^2 [kg m^2] (add it to the wheel's axle).
         self.reflected_inertia = arr([p.reflected_inertia for p in plist])
-        # derived constants
-        self._inv_R = arr(1.0 / self.R)
-        self._IR = arr(self.I_max * self.R)              # inf stays inf
-        self._neg_V = arr(-self.V_max)
-        self._inv_eps = arr(1.0 / self.omega_eps)
-        self._ff = arr([p.k_t * p.gear_ratio if g.feedforward else 0.0
-                        for p, g in zip(plist, gains, strict=True)])
+        # derived constants of the analytic helpers (damping, torque_slope, stall torque)
         self._kN = arr(self.k_t * self.N)                 # k_e N: back-EMF per wheel rad/s
         self._gain_drive = arr(self.N * self.eta)         # tau_w / tau_s when driving
         self._gain_back = arr(self.N / self.eta)          # tau_w / tau_s when back-driven
-        self._gain_diff = arr(self._gain_drive - self._gain_back)
         self._bN = arr(self.viscous * self.N)
         self._kt_R = arr(self.k_t / self.R)
-        self._R_kt = arr(self.R / self.k_t)
+        self._inv_R = arr(1.0 / self.R)
+        self._IR = arr(self.I_max * self.R)              # inf stays inf
         self._neg_kp = arr(-self.kp)
         self._I_edge = arr(self.I_max * (1.0 - 1e-12))
         self._I_over = arr(self.I_max * (1.0 + 1e-12))
-        self._has_coulomb = bool(np.any(self.coulomb > 0.0))
-        self._has_viscous = bool(np.any(self.viscous > 0.0))
-        self._aw_is_one = bool(np.all(self.k_aw == 1.0))
-        self._ki_dt = np.zeros(n)
-        self._dt = -1.0
-
-        # outputs (overwritten each step)
-        self.torque = np.zeros(n)         # wheel torque [N m]
-        self.current = np.zeros(n)        # [A]
-        self.voltage = np.zeros(n)        # [V]
-        self.power = np.zeros(n)          # electrical power V I [W]
-        self.omega_motor = np.zeros(n)    # [rad/s]
-        self.saturated = np.zeros(n, dtype=bool)   # a voltage or current limit was active
-        # state
-        self.integrator = np.zeros(n)     # PI integrator [V]
-        # scratch
-        self._emf = np.zeros(n)
-        self._lo = np.zeros(n)
-        self._hi = np.zeros(n)
-        self._err = np.zeros(n)
-        self._vreq = np.zeros(n)
-        self._ts = np.zeros(n)
-        self._tmp = np.zeros(n)
-        self._gain = np.zeros(n)
-        self._drive = np.zeros(n, dtype=bool)
+        # the model itself is libwtim's (wtim_motor.h), explicit here: no wheel inertia
+        self._model = _wtim_sim.MotorModel(self.wtim_params())
+        # (n, 9) state and outputs: rows of libwtim's wtimMotorState (MOTOR_STATE_FIELDS)
+        self._state = np.zeros((n, len(_wtim_sim.MOTOR_STATE_FIELDS)))
+        self._no_load = np.zeros(n)
         self._extra: np.ndarray | float = 0.0     # dV_request/domega_w of the last command mode
         self._exact_torque = False
+
+    # outputs of the last step: views of the state, overwritten in place by each step
+    @property
+    def torque(self) -> np.ndarray:
+        """Wheel torque [N m] of the last step, on the wheel about its axle."""
+        return self._state[:, 1]
+
+    @property
+    def current(self) -> np.ndarray:
+        """Motor current [A] of the last step."""
+        return self._state[:, 2]
+
+    @property
+    def voltage(self) -> np.ndarray:
+        """Terminal voltage [V] of the last step."""
+        return self._state[:, 3]
+
+    @property
+    def power(self) -> np.ndarray:
+        """Electrical power V I [W] of the last step; negative: returned to the bus."""
+        return self._state[:, 4]
+
+    @property
+    def omega_motor(self) -> np.ndarray:
+        """Motor shaft speed N omega_w [rad/s] of the last step."""
+        return self._state[:, 5]
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Motors whose voltage or current limit bound in the last step (bool, a fresh array)."""
+        return self._state[:, 6] != 0.0
+
+    @property
+    def integrator(self) -> np.ndarray:
+        """PI integrators [V] (speed commands)."""
+        return self._state[:, 0]
+
+    def wtim_params(self, inertia: Sequence[float] | float = 0.0) -> list[dict[str, float]]:
+        """The motors as libwtim's ``wtimMotor`` fields (``_wtim_sim.MOTOR_PARAM_FIELDS``).
+
+        ``inertia`` [kg m^2]: per motor, its wheel's axle inertia with the reflected rotor
+        inertia, for the semi-implicit wheel step; 0 (the default) gives the explicit motor.
+        """
+        j = np.broadcast_to(np.asarray(inertia, dtype=np.float64), (self.n,))
+        return [{"k_t": p.k_t, "R": p.R, "N": p.gear_ratio, "eta": p.efficiency,
+                 "v_max": p.V_max, "i_max": p.I_max, "viscous": p.viscous,
+                 "coulomb": p.coulomb, "omega_eps": p.omega_eps, "kp": g.kp, "ki": g.ki,
+                 "k_aw": g.k_aw, "feedforward": int(g.feedforward), "inertia": float(jk)}
+                for p, g, jk in zip(self.params, self.speed_loop, j.tolist(), strict=True)]
 
     # ------------------------------------------------------------------------------------------
     @classmethod
@@ -418,10 +449,7 @@ class MotorBank:
 
     def reset(self) -> None:
         """Zero the PI integrators and the outputs."""
-        self.integrator.fill(0.0)
-        for a in (self.torque, self.current, self.voltage, self.power, self.omega_motor):
-            a.fill(0.0)
-        self.saturated.fill(False)
+        self._state.fill(0.0)
 
     @property
     def stall_torque(self) -> np.ndarray:
@@ -451,7 +479,9 @@ class MotorBank:
         free = ~self.saturated
         edge = self.saturated & (np.abs(self.current) >= self._I_edge) & ~self.overspeed
         r_di = np.where(free, self._extra, 0.0) - np.where(edge, 0.0, self._kN)
-        slope = (r_di * self._kt_R - self._bN) * self._gain
+        gain = np.where(self.torque * self.omega_motor >= 0.0, self._gain_drive,
+                        self._gain_back)
+        slope = (r_di * self._kt_R - self._bN) * gain
         if self._exact_torque:
             slope = np.where(free, 0.0, slope)
         return slope
@@ -513,122 +543,40 @@ class MotorBank:
             raise ValueError(f"{what} must be finite (got NaN or inf)")
         return a
 
-    def _begin(self, omega_wheel) -> np.ndarray:
-        w = self._input(omega_wheel, "omega_wheel")
-        np.multiply(w, self.N, out=self.omega_motor)
-        np.multiply(w, self._kN, out=self._emf)               # back-EMF k_e omega_m
-        np.subtract(self._emf, self._IR, out=self._lo)       # current-limit voltage window
-        np.add(self._emf, self._IR, out=self._hi)
-        return w
-
-    def _finish(self, v_request: np.ndarray) -> np.ndarray:
-        """Limit the requested voltage, then current, shaft and wheel torque, power."""
-        v = self.voltage
-        # clip to the current window, then to the supply: equal to clipping to their
-        # intersection, and to the supply bound nearest the back-EMF when they do not intersect
-        np.maximum(v_request, self._lo, out=v)
-        np.minimum(v, self._hi, out=v)
-        np.maximum(v, self._neg_V, out=v)
-        np.minimum(v, self.V_max, out=v)
-        np.not_equal(v, v_request, out=self.saturated)
-        i = self.current
-        np.subtract(v, self._emf, out=i)
-        i *= self._inv_R
-        np.multiply(v, i, out=self.power)
-        ts = self._ts                                          # shaft torque after friction
-        np.multiply(self.k_t, i, out=ts)
-        if self._has_coulomb:
-            self._coulomb_into(self._tmp)
-            ts -= self._tmp
-        if self._has_viscous:
-            np.multiply(self.viscous, self.omega_motor, out=self._tmp)
-            ts -= self._tmp
-        # gearbox efficiency in the direction of power flow (stall counts as driving)
-        np.multiply(ts, self.omega_motor, out=self._tmp)
-        np.greater_equal(self._tmp, 0.0, out=self._drive)
-        np.multiply(self._drive, self._gain_diff, out=self._gain)
-        self._gain += self._gain_back
-        np.multiply(ts, self._gain, out=self.torque)
+    def _step(self, mode: int, cmd, what: str, omega_wheel, dt: float = 1.0) -> np.ndarray:
+        """One step of libwtim's motor model (``MotorModel.step``) for every motor. The
+        explicit motor uses ``dt`` for the speed loop's integrator only."""
+        w = np.ascontiguousarray(self._input(omega_wheel, "omega_wheel"))
+        c = np.ascontiguousarray(self._input(cmd, what))
+        self._model.step(mode, c, w, dt, self._no_load, self._state)
         return self.torque
-
-    def _coulomb_into(self, out: np.ndarray) -> None:
-        np.multiply(self.omega_motor, self._inv_eps, out=out)
-        np.maximum(out, -1.0, out=out)
-        np.minimum(out, 1.0, out=out)
-        out *= self.coulomb
 
     # ------------------------------------------------------------------------------------------
     def step_voltage(self, voltage, omega_wheel) -> np.ndarray:
         """Open-loop voltage command [V] (clipped to V_max and the current limit).
 
-        Returns the wheel torque array [N m] (the bank's ``torque`` buffer).
+        Returns the wheel torque array [N m] (a view of the bank's state).
         """
-        self._begin(omega_wheel)
-        np.copyto(self._vreq, self._input(voltage, "voltage"))
         self._extra, self._exact_torque = 0.0, False
-        return self._finish(self._vreq)
+        return self._step(3, voltage, "voltage", omega_wheel)
 
     def step_current(self, current, omega_wheel) -> np.ndarray:
         """Current command [A], clipped to I_max and to what V_max allows at this speed."""
-        self._begin(omega_wheel)
-        v_req = self._vreq
-        np.multiply(self._input(current, "current"), self.R, out=v_req)
-        v_req += self._emf
         self._extra, self._exact_torque = self._kN, False
-        return self._finish(v_req)
+        return self._step(2, current, "current", omega_wheel)
 
     def step_torque(self, torque, omega_wheel) -> np.ndarray:
         """Wheel torque command [N m]; delivered exactly unless a voltage/current limit binds."""
-        w = self._begin(omega_wheel)
-        tau = self._input(torque, "torque")
-        # desired shaft torque through the gearbox, in the direction of power flow
-        ts = self._ts
-        np.multiply(tau, w, out=self._tmp)
-        np.greater_equal(self._tmp, 0.0, out=self._drive)
-        np.multiply(self._drive, self._gain_diff, out=self._gain)
-        self._gain += self._gain_back
-        np.divide(tau, self._gain, out=ts)
-        if self._has_coulomb:                  # current also covers the motor friction
-            self._coulomb_into(self._tmp)
-            ts += self._tmp
-        if self._has_viscous:
-            np.multiply(self.viscous, self.omega_motor, out=self._tmp)
-            ts += self._tmp
-        v_req = self._vreq
-        np.multiply(ts, self._R_kt, out=v_req)            # I R
-        v_req += self._emf
         self._extra, self._exact_torque = self._kN, True
-        return self._finish(v_req)
+        return self._step(1, torque, "torque", omega_wheel)
 
     def step_speed(self, omega_cmd, omega_wheel, dt: float) -> np.ndarray:
         """Wheel speed command [rad/s] through the PI loop; ``dt`` [s] is the control period."""
-        if dt != self._dt:
-            if not (dt > 0.0 and math.isfinite(dt)):
-                raise ValueError(f"dt must be a finite positive number, got {dt!r}")
-            np.multiply(self.ki, dt, out=self._ki_dt)
-            self._dt = dt
-        w = self._begin(omega_wheel)
-        cmd = self._input(omega_cmd, "omega_cmd")
-        e = self._err
-        np.subtract(cmd, w, out=e)
-        v = self._vreq                                          # V_pi = ff + kp e + integrator
-        np.multiply(self.kp, e, out=v)
-        v += self.integrator
-        np.multiply(self._ff, cmd, out=self._tmp)
-        v += self._tmp
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not (
+                dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be a finite positive number, got {dt!r}")
         self._extra, self._exact_torque = self._neg_kp, False  # dV_pi/domega_w = -kp
-        t = self._finish(v)
-        # integrator += ki e dt + k_aw (V_applied - V_pi)   (tracking anti-windup)
-        np.multiply(self._ki_dt, e, out=self._tmp)
-        self.integrator += self._tmp
-        if self._aw_is_one:
-            self.integrator += self.voltage
-            self.integrator -= v
-        else:
-            np.subtract(self.voltage, v, out=self._tmp)
-            self._tmp *= self.k_aw
-            self.integrator += self._tmp
-        return t
+        return self._step(0, omega_cmd, "omega_cmd", omega_wheel, float(dt))
 
     # ------------------------------------------------------------------------------------------
     def steady_state_torque(self, voltage, omega_wheel) -> np.ndarray:

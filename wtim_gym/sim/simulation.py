@@ -9,7 +9,7 @@ force and torque comes from the C core. One physics step (the hot path, ``_physi
    soil frame Σ2 and all wheels' forces in one call, back in the world frame;
 3. the forces and torques are applied at the wheel centres (WORLD_FRAME), the belly's soil pressure
    on the chassis if it touches, and the motor torques (inner PI speed loop or torque/current
-   command, :class:`~wtim_gym.sim.motor.MotorBank`, at the physics rate);
+   command; libwtim's motor model, ``wtim_motor.h``, at the physics rate);
 4. ``stepSimulation``; 5. ``Coupler.deform``: ruts and digging on the shared height grid.
 
 A rigid chassis (Husky, UGV) takes a shorter path: its wheels' states come from the base's pose
@@ -506,14 +506,11 @@ class Simulation:
         self._coupler.set_belly(pts, areas, width, damping, inertia, min(shear_time, 10.0))
 
     def _setup_motors(self) -> None:
-        """The motor model runs in C (Coupler.drive) with MotorBank's validated parameters."""
+        """The motor model is libwtim's (``MotorModel``, stepped by ``Coupler.drive``), with
+        MotorBank's validated parameters and each wheel's axle inertia (semi-implicit step)."""
         m = self.motors
-        gains = m.speed_loop
-        params = np.column_stack([
-            m.k_t, m.R, m.N, m.eta, m.V_max, m.I_max, m.viscous, m.coulomb, m.omega_eps, m.kp,
-            m.ki, m.k_aw, [1.0 if g.feedforward else 0.0 for g in gains],
-            self.wheel_axle_inertia, self._driven_pos])
-        self._coupler.set_motors(np.ascontiguousarray(params, dtype=np.float64))
+        model = _wtim_sim.MotorModel(m.wtim_params(self.wheel_axle_inertia))
+        self._coupler.set_motors(model, self._driven_pos)
         self._motor_state = np.zeros((m.n, len(MOTOR_FIELDS)))
         self._path = 0.0
         self._path_t = 0.0

@@ -39,7 +39,8 @@ typedef enum wtimStatus_ {            /* return code of every fallible function 
   WTIM_ERR_WHEEL     = 3,             /* a wtimWheel field is out of its valid range           */
   WTIM_ERR_OPTIONS   = 4,             /* a wtimOptions field is out of its valid range         */
   WTIM_ERR_STATE     = 5,             /* a wtimState field is non-finite or out of range       */
-  WTIM_ERR_NO_SOLUTION = 6            /* the steady-state solver found no sinkage for the load */
+  WTIM_ERR_NO_SOLUTION = 6,           /* the steady-state solver found no sinkage for the load */
+  WTIM_ERR_MOTOR     = 7              /* a wtimMotor field is out of its valid range (wtim_motor.h) */
 } wtimStatus;
 
 typedef enum wtimFlag_ {              /* bits of wtimResult.flags                              */

@@ -14,6 +14,8 @@
 #include <string.h>
 
 #include "wtim.h"
+#include "wtim_motor.h"
+#include "wtim_motor_py.h"
 #include "wtim_bullet.h"
 #include "wtim_format_error.h"
 
@@ -94,10 +96,11 @@ typedef struct {
                                          base frame (gravity's lever arm)                    */
   int belly_fresh;                    /* belly_buf's forces are this step's (belly() since the
                                          last compute()): drive()'s lumped mode adds them   */
-  /* motors (one per driven wheel), the model of wtim_gym.sim.motor.MotorBank in C */
+  /* motors (one per driven wheel): libwtim's motor model (wtim_motor.h) */
   int nm;
-  double* mp;                         /* (nm, MP_N) parameters, see MP_* */
-  double* ms;                         /* (nm, MS_N) state and outputs, see MS_* */
+  wtimMotor* motors;                  /* (nm,) parameters, NULL until set_motors             */
+  int* motor_wheel;                   /* (nm,) index of each motor's wheel, compute()'s order */
+  wtimMotorState* ms;                 /* (nm,) state and outputs                               */
   double* ms_synced;                  /* (nm, 2) energy drawn, returned at the last
                                          motor_sync [J]                                      */
   /* physics steps inside PyBullet (bullet_attach, bullet_run; wtim_bullet.h) */
@@ -111,10 +114,8 @@ typedef struct {
   PyObject* bullet_hypot;             /* math.hypot: the path length as Python sums it     */
 } Coupler;
 
-enum { MP_KT, MP_R, MP_N, MP_ETA, MP_VMAX, MP_IMAX, MP_VISC, MP_COUL, MP_OEPS, MP_KP, MP_KI,
-       MP_KAW, MP_FF, MP_J, MP_WHEEL, MP_COUNT };
-enum { MS_INT, MS_TORQUE, MS_CURRENT, MS_VOLTAGE, MS_POWER, MS_OMEGA, MS_SAT, MS_EPOS, MS_ENEG,
-       MS_COUNT };
+/* motor_state's columns: the fields of wtimMotorState, in order */
+#define MS_COUNT ((int)(sizeof(wtimMotorState) / sizeof(double)))
 
 /* The soil wheel wi is evaluated on: its soil under the centre, or with the slip-sinkage
  * relaxation on, that soil with the relaxed exponent (compute_core fills it). */
@@ -160,7 +161,8 @@ static void coupler_dealloc(Coupler* self) {
   PyMem_Free(self->belly_buf);
   PyMem_Free(self->belly_work);
   PyMem_Free(self->belly_shear);
-  PyMem_Free(self->mp);
+  PyMem_Free(self->motors);
+  PyMem_Free(self->motor_wheel);
   PyMem_Free(self->ms);
   PyMem_Free(self->ms_synced);
   PyMem_Free(self->bullet);
@@ -621,7 +623,7 @@ static int compute_core(Coupler* self) {
     self->planar_ok[i] = 0;
     X[0] = X[1] = X[2] = X[3] = 0.0;
     if (!(self->res[i].flags & WTIM_FLAG_CONTACT)) continue;
-    if (!self->mp || self->state[i].sinkage <= -1e3) continue; /* axle along the normal */
+    if (!self->motors || self->state[i].sinkage <= -1e3) continue; /* axle along the normal */
     *st = self->state[i];
     X[0] = R02[0]; /* x2 = normalise(axle x N), R02's first column */
     X[1] = R02[3];
@@ -1252,58 +1254,78 @@ static PyObject* coupler_belly(Coupler* self, PyObject* const* args, Py_ssize_t 
 }
 
 PyDoc_STRVAR(set_motors_doc,
-             "set_motors(params)\n\n"
-             "params: (nm, 15) float64, per motor: k_t [N m/A], R [ohm], N [-], eta [-],\n"
-             "V_max [V], I_max [A], viscous [N m s/rad], coulomb [N m], omega_eps [rad/s],\n"
-             "kp [V s/rad], ki [V/rad], k_aw [-], feedforward (0/1), the wheel's axle inertia\n"
-             "J with the reflected rotor inertia [kg m^2] (0: explicit coupling), and the index\n"
-             "of its wheel in compute()'s order.  Validated by wtim_gym.sim.motor.MotorParams /\n"
-             "SpeedLoopGains; resets the motor state.");
+             "set_motors(motors, wheels)\n\n"
+             "motors: a MotorModel of nm motors (libwtim's motor model, checked when it was\n"
+             "built); wheels: nm distinct indices in [0, n), each motor's wheel in compute()'s\n"
+             "order.  A motor's inertia is its wheel's axle inertia with the reflected rotor\n"
+             "inertia [kg m^2] (0: explicit coupling).  Resets the motor state.");
 
-static PyObject* coupler_set_motors(Coupler* self, PyObject* arg) {
-  PyArrayObject* a = (PyArrayObject*)PyArray_FROMANY(arg, NPY_DOUBLE, 2, 2, NPY_ARRAY_CARRAY_RO);
-  int k;
-  if (!a || PyArray_DIM(a, 1) != MP_COUNT || PyArray_DIM(a, 0) < 1) {
-    Py_XDECREF(a);
-    PyErr_Clear();
-    PyErr_Format(PyExc_ValueError, "params must be a float64 array of shape (nm, %d), nm >= 1",
-                 MP_COUNT);
+static PyObject* coupler_set_motors(Coupler* self, PyObject* args) {
+  PyObject *model, *wheels_obj, *fast;
+  const wtimMotor* src;
+  int nm, k, j;
+  wtimMotor* motors;
+  int* wheel;
+  wtimMotorState* ms;
+  double* synced;
+  if (!PyArg_ParseTuple(args, "OO", &model, &wheels_obj)) return NULL;
+  if (!(src = motor_model_motors(model, &nm))) return NULL;
+  fast = PySequence_Fast(wheels_obj, "wheels must be a sequence of ints");
+  if (!fast) return NULL;
+  if (PySequence_Fast_GET_SIZE(fast) != nm) {
+    PyErr_Format(PyExc_ValueError, "wheels must hold %d indices (one per motor), got %zd", nm,
+                 PySequence_Fast_GET_SIZE(fast));
+    Py_DECREF(fast);
     return NULL;
   }
-  for (k = 0; k < PyArray_SIZE(a); k++)
-    if (isnan(((double*)PyArray_DATA(a))[k])) {
-      Py_DECREF(a);
-      PyErr_SetString(PyExc_ValueError, "motor params must not be NaN");
-      return NULL;
+  motors = PyMem_Malloc(sizeof(wtimMotor) * nm);
+  wheel = PyMem_Malloc(sizeof(int) * nm);
+  ms = PyMem_Calloc((size_t)nm, sizeof(wtimMotorState));
+  synced = PyMem_Calloc(2 * (size_t)nm, sizeof(double));
+  if (!motors || !wheel || !ms || !synced) {
+    PyErr_NoMemory();
+    goto fail;
+  }
+  for (k = 0; k < nm; k++) {
+    const long wi = PyLong_AsLong(PySequence_Fast_GET_ITEM(fast, k));
+    if (wi == -1 && PyErr_Occurred()) goto fail;
+    if (wi < 0 || wi >= self->n) {
+      PyErr_Format(PyExc_ValueError, "wheels[%d] = %ld is invalid: must be in [0, %d)", k, wi,
+                   self->n);
+      goto fail;
     }
-  PyMem_Free(self->mp);
+    for (j = 0; j < k; j++)
+      if (wheel[j] == wi) {
+        PyErr_Format(PyExc_ValueError, "wheels[%d] = %ld repeats wheels[%d]: one motor per wheel",
+                     k, wi, j);
+        goto fail;
+      }
+    wheel[k] = (int)wi;
+  }
+  Py_DECREF(fast);
+  memcpy(motors, src, sizeof(wtimMotor) * nm);
+  PyMem_Free(self->motors);
+  PyMem_Free(self->motor_wheel);
   PyMem_Free(self->ms);
   PyMem_Free(self->ms_synced);
-  self->nm = (int)PyArray_DIM(a, 0);
-  self->mp = PyMem_Malloc(sizeof(double) * MP_COUNT * self->nm);
-  self->ms = PyMem_Calloc((size_t)MS_COUNT * self->nm, sizeof(double));
-  self->ms_synced = PyMem_Calloc(2 * (size_t)self->nm, sizeof(double));
-  if (!self->mp || !self->ms || !self->ms_synced) {
-    Py_DECREF(a);
-    return PyErr_NoMemory();
-  }
-  memcpy(self->mp, PyArray_DATA(a), sizeof(double) * MP_COUNT * self->nm);
-  Py_DECREF(a);
-  for (k = 0; k < self->nm; k++) {
-    const double* P = self->mp + MP_COUNT * k;
-    if (!(P[MP_J] >= 0.0) || !(P[MP_WHEEL] >= 0.0 && P[MP_WHEEL] < self->n)) {
-      format_error(PyExc_ValueError, "motor %d: inertia %g must be >= 0 and wheel index %g in "
-                   "[0, %d)", k, P[MP_J], P[MP_WHEEL], self->n);
-      PyMem_Free(self->mp);
-      self->mp = NULL;
-      return NULL;
-    }
-  }
+  self->nm = nm;
+  self->motors = motors;
+  self->motor_wheel = wheel;
+  self->ms = ms;
+  self->ms_synced = synced;
   Py_RETURN_NONE;
+fail:
+  Py_DECREF(fast);
+  PyMem_Free(motors);
+  PyMem_Free(wheel);
+  PyMem_Free(ms);
+  PyMem_Free(synced);
+  return NULL;
 }
 
-/* One motor step, as MotorBank: mode 0 speed (PI loop, cmd = wheel speed [rad/s]), 1 torque
- * (cmd = wheel torque [N m]), 2 current (cmd = [A]).  w = wheel speed [rad/s].
+/* The implicit wheel step of motor_step (below; the motor model is libwtim's, wtim_motor.h).
+ * Modes: 0 speed (PI loop, cmd = wheel speed [rad/s]), 1 torque (cmd = wheel torque [N m]),
+ * 2 current (cmd = [A]), 3 voltage (cmd = [V]).  w = wheel speed [rad/s].
  *
  * Semi-implicit coupling.  Before its limits the command law gives a motor torque tau_u that
  * falls with wheel speed at the slope -D (back-EMF and the PI loop's kp in speed mode, viscous
@@ -1317,7 +1339,7 @@ static PyObject* coupler_set_motors(Coupler* self, PyObject* arg) {
  * the Ds dw term standing in for the soil torque's change over the step (Ds a secant over the
  * change the step would make, from two planar evaluations), and only then is the torque clipped
  * to the voltage and current limits at the present speed.  For (D + Ds) dt / J
- * -> 0 this is the explicit MotorBank step.  Current, voltage and power are those of the
+ * -> 0 this is the explicit motor step.  Current, voltage and power are those of the
  * applied torque.  J = 0 gives the explicit step. */
 /* Options of the planar evaluations behind the implicit steps' slopes: no side walls and at
  * most 2 points (Gauss) / intervals (Simpson) per theta segment.  The slopes are secants, the
@@ -1666,13 +1688,10 @@ static int solve_dense(double* A, int m) {
   return 1;
 }
 
-static void motor_law(const double* P, const double* S, int mode, double cmd, double w,
-                      double* vreq_, double* err_, double* tau_u_, double* D_);
-
 static int motor_of(const Coupler* self, int wi) {
   int k;
   for (k = 0; k < self->nm; k++)
-    if ((int)self->mp[MP_COUNT * k + MP_WHEEL] == wi) return k;
+    if (self->motor_wheel[k] == wi) return k;
   return -1;
 }
 
@@ -1751,9 +1770,11 @@ static void mobility_step(Coupler* self, const double* wspeed, const double* cmd
     yi[3] = mk >= 0 ? wspeed[mk] : H[MOB_NC * i + 3];
     pi[3] = 0.0;
     if (mk >= 0) {
-      double vreq, err;
-      motor_law(self->mp + MP_COUNT * mk, self->ms + MS_COUNT * mk, mode, cmd[mk], wspeed[mk],
-                &vreq, &err, q + 6, q + 5);
+      wtimMotorDemand law;
+      wtim_motor_law(self->motors + mk, self->ms + mk, (wtimMotorMode)mode, cmd[mk], wspeed[mk],
+                     &law);
+      q[6] = law.torque;
+      q[5] = law.slope;
       pi[3] = q[6];
     }
   }
@@ -1918,120 +1939,36 @@ static void mobility_applied(Coupler* self) {
   int k;
   if (!self->mob || !self->mob_have_hist) return;
   for (k = 0; k < self->nm; k++) {
-    const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
-    self->mob_hist[MOB_NC * self->n + MOB_NC * wi + 3] = self->ms[MS_COUNT * k + MS_TORQUE];
+    const int wi = self->motor_wheel[k];
+    self->mob_hist[MOB_NC * self->n + MOB_NC * wi + 3] = self->ms[k].torque;
   }
 }
 
-/* The motor's command law before its limits at wheel speed w: the requested voltage, the speed
- * error (speed mode), the wheel torque tau_u it would give and its slope -D against w (>= 0). */
-static void motor_law(const double* P, const double* S, int mode, double cmd, double w,
-                      double* vreq_, double* err_, double* tau_u_, double* D_) {
-  const double kt = P[MP_KT], R = P[MP_R], N = P[MP_N], eta = P[MP_ETA];
-  const double wm = w * N, emf = kt * wm;
-  const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
-  const double visc = P[MP_VISC] * wm;
-  double vreq, err = 0.0, dvdw;
-  if (mode == 0) {
-    err = cmd - w;
-    vreq = P[MP_KP] * err + S[MS_INT] + (P[MP_FF] != 0.0 ? kt * N * cmd : 0.0);
-    dvdw = -P[MP_KP];
-  } else if (mode == 1) {
-    /* desired shaft torque through the gearbox in the direction of power flow */
-    const double gain = cmd * w >= 0.0 ? N * eta : N / eta;
-    const double ts = cmd / gain + coul + visc;
-    vreq = ts * R / kt + emf;
-    dvdw = kt * N + P[MP_VISC] * N * R / kt; /* holds the torque: d tau_u / dw = 0 */
-  } else {
-    vreq = cmd * R + emf;
-    dvdw = kt * N; /* holds the current */
-  }
-  {
-    const double iu = (vreq - emf) / R;
-    const double tsu = kt * iu - coul - visc;
-    const double gain = tsu * wm >= 0.0 ? N * eta : N / eta;
-    const double D = -gain * (kt * (dvdw - kt * N) / R - P[MP_VISC] * N);
-    *tau_u_ = tsu * gain;
-    *D_ = D > 0.0 ? D : 0.0;
-  }
-  *vreq_ = vreq;
-  *err_ = err;
-}
-
-static double motor_step(Coupler* self, int wi, const double* P, double* S, int mode, double cmd,
-                         double w, double dt, double tau_ext) {
-  const double kt = P[MP_KT], R = P[MP_R], N = P[MP_N], eta = P[MP_ETA];
-  const double wm = w * N, emf = kt * wm;
-  const double IR = P[MP_IMAX] * R; /* inf stays inf */
-  const double lo = emf - IR, hi = emf + IR;
-  const double coul = P[MP_COUL] > 0.0 ? P[MP_COUL] * fmax(-1.0, fmin(1.0, wm / P[MP_OEPS])) : 0.0;
-  const double visc = P[MP_VISC] * wm;
-  const double J = P[MP_J];
-  double vreq, v, i, ts, err, tau_u, D;
-  int limited = 0; /* the command law's torque was beyond the limits before the implicit step:
-                     * +1 above, -1 below */
-  motor_law(P, S, mode, cmd, w, &vreq, &err, &tau_u, &D);
-  v = vreq;
-  if (J > 0.0) {
-    double dw, tau;
-    double gain;
-    {
-      const double tsu = kt * (vreq - emf) / R - coul - visc;
-      gain = tsu * wm >= 0.0 ? N * eta : N / eta;
-    }
-    {
-      /* a command beyond the limits: the implicit steps integrate the torque the motor can
-       * give at this speed, with that torque's own slope against spin (the current limit's:
-       * friction only; the supply voltage's: back-EMF), not the command law's */
-      const double vtop = fmin(hi, P[MP_VMAX]), vbot = fmax(lo, -P[MP_VMAX]);
-      const double t_hi = gain * (kt * (vtop - emf) / R - coul - visc);
-      const double t_lo = gain * (kt * (vbot - emf) / R - coul - visc);
-      if (tau_u > t_hi || tau_u < t_lo) {
-        const int top = tau_u > t_hi;
-        const int by_voltage = top ? P[MP_VMAX] < hi : -P[MP_VMAX] > lo;
-        tau_u = top ? t_hi : t_lo;
-        D = gain * N * (P[MP_VISC] + (by_voltage ? kt * kt / R : 0.0));
-        limited = top ? 1 : -1;
-      }
-    }
+/* One motor step (wtim_motor.h): the command law bounded by the limits, the implicit wheel
+ * step for the torque, then the voltage, limits, outputs and integrator.  The implicit step is
+ * the suspension's coupled one (mobility_step) when it ran, else coupled_step (this wheel's
+ * soil and motor slopes, with the belly), else the wheel spinning alone against the soil's
+ * torque tau_ext. */
+static double motor_step(Coupler* self, int wi, const wtimMotor* m, wtimMotorState* S, int mode,
+                         double cmd, double w, double dt, double tau_ext) {
+  wtimMotorDemand d;
+  double tau = 0.0;
+  wtim_motor_demand(m, S, (wtimMotorMode)mode, cmd, w, &d);
+  if (m->inertia > 0.0) {
+    const double J = m->inertia;
     if (self->mob_pre && self->mob_pre[2 * wi + 1] != 0.0) {
       tau = self->mob_pre[2 * wi]; /* the suspension's coupled step (mobility_step) */
-    } else if (!coupled_step(self, wi, tau_u, D, J, tau_ext, dt, &tau)) {
+    } else if (!coupled_step(self, wi, d.torque, d.slope, J, tau_ext, dt, &tau)) {
       /* spin alone: the soil's slope as a secant over the spin change the step would make */
-      const double dw0 = dt * (tau_u + tau_ext) / (J + dt * D);
+      const double dw0 = dt * (d.torque + tau_ext) / (J + dt * d.slope);
       const double floor_ = 1e-4 * (1.0 + fabs(w));
       const double dws = fabs(dw0) > floor_ ? dw0 : (dw0 < 0.0 ? -floor_ : floor_);
       const double d_soil = soil_slope(self, wi, dws);
-      dw = dt * (tau_u + tau_ext) / (J + dt * (D + d_soil));
-      tau = tau_u - (D + d_soil) * dw;
+      const double dw = dt * (d.torque + tau_ext) / (J + dt * (d.slope + d_soil));
+      tau = d.torque - (d.slope + d_soil) * dw;
     }
-    v = emf + R * ((tau / gain + coul + visc) / kt);
   }
-  {
-    const double vpre = v; /* the loop's output (semi-implicit) before the limits */
-    v = fmax(v, lo);
-    v = fmin(v, hi);
-    v = fmax(v, -P[MP_VMAX]);
-    v = fmin(v, P[MP_VMAX]);
-    S[MS_SAT] = v != vpre || limited ? 1.0 : 0.0;
-    /* anti-windup tracks the limits only: the semi-implicit step's own lowering of the
-     * voltage below vreq is not saturation (it pulled the integrator back every step and made
-     * MER's speed loop sluggish: 0.1-0.2 of a 0.385 rad/s command) */
-    vreq = vpre;
-  }
-  i = (v - emf) / R;
-  ts = kt * i - coul - visc;
-  S[MS_VOLTAGE] = v;
-  S[MS_CURRENT] = i;
-  S[MS_POWER] = v * i;
-  S[MS_OMEGA] = wm;
-  S[MS_TORQUE] = ts * (ts * wm >= 0.0 ? N * eta : N / eta);
-  /* a motor held at a limit by the command law does not integrate the error that drives it
-   * further into that limit (conditional integration: back-calculation from the limited
-   * voltage would see no saturation, and the integrator wound up: 8 % overshoot) */
-  if (mode == 0 && !(limited * err > 0.0))
-    S[MS_INT] += P[MP_KI] * dt * err + P[MP_KAW] * (v - vreq);
-  return S[MS_TORQUE];
+  return wtim_motor_apply(m, S, (wtimMotorMode)mode, w, dt, &d, tau);
 }
 
 PyDoc_STRVAR(drive_doc,
@@ -2066,7 +2003,7 @@ static int drive_ready(const Coupler* self, int lumped) {
                  "%d wheels)", self->nm, self->n);
     return -1;
   }
-  if (!self->mp) {
+  if (!self->motors) {
     PyErr_SetString(PyExc_ValueError, "drive: call set_motors first");
     return -1;
   }
@@ -2079,8 +2016,8 @@ static int drive_core(Coupler* self, const double* wj, const double* cmdv, int m
   int k;
   if (drive_ready(self, lumped) < 0) return -1;
   if (dt > 0.0 && isfinite(dt)) self->sn_dt = dt;
-  if (mode < 0 || mode > 2 || !(dt > 0.0)) {
-    format_error(PyExc_ValueError, "mode %d must be 0, 1 or 2 and dt %g > 0", mode, dt);
+  if (mode < WTIM_MOTOR_SPEED || mode > WTIM_MOTOR_VOLTAGE || !(dt > 0.0)) {
+    format_error(PyExc_ValueError, "mode %d must be in [0, 3] and dt %g > 0", mode, dt);
     return -1;
   }
   if (self->mob && !lumped) {
@@ -2096,7 +2033,7 @@ static int drive_core(Coupler* self, const double* wj, const double* cmdv, int m
     mobility_step(self, ws, cmdv, mode, dt);
   }
   for (k = 0; k < self->nm; k++) {
-    double* S = self->ms + MS_COUNT * k;
+    wtimMotorState* S = self->ms + k;
     const double w = wj[k], c = cmdv[k];
     if (!isfinite(w) || !isfinite(c)) {
       format_error(PyExc_ValueError, "motor %d: wheel speed %g and command %g must be finite", k,
@@ -2105,17 +2042,12 @@ static int drive_core(Coupler* self, const double* wj, const double* cmdv, int m
     }
     {
       /* the soil's torque about this wheel's axle, from the last compute() */
-      const double* P = self->mp + MP_COUNT * k;
-      const int wi = (int)P[MP_WHEEL];
+      const int wi = self->motor_wheel[k];
       const double* ax = self->buf + 3 * self->n + 3 * wi;
       const double* tq = self->buf + 15 * self->n + 3 * wi;
       const double text = self->have_state ? ax[0] * tq[0] + ax[1] * tq[1] + ax[2] * tq[2] : 0.0;
-      tau_out[k] = motor_step(self, wi, P, S, mode, c, w, dt, text);
+      tau_out[k] = motor_step(self, wi, self->motors + k, S, mode, c, w, dt, text);
     }
-    if (S[MS_POWER] >= 0.0)
-      S[MS_EPOS] += S[MS_POWER] * dt;
-    else
-      S[MS_ENEG] += S[MS_POWER] * dt;
   }
   if (!lumped) {
     mobility_applied(self);
@@ -2125,7 +2057,7 @@ static int drive_core(Coupler* self, const double* wj, const double* cmdv, int m
     int i;
     for (k = 0; k < 3; k++) Fb[k] = Tb[k] = 0.0;
     for (k = 0; k < self->nm; k++) {
-      const int wi = (int)self->mp[MP_COUNT * k + MP_WHEEL];
+      const int wi = self->motor_wheel[k];
       const double* p = self->buf + 3 * wi;
       const double* ax = self->buf + 3 * self->n + 3 * wi;
       const double* f0 = self->buf + 12 * self->n + 3 * wi;
@@ -2234,12 +2166,12 @@ static PyObject* coupler_motor_state(Coupler* self, PyObject* arg) {
                  MS_COUNT);
     return NULL;
   }
-  if (self->ms) memcpy(PyArray_DATA(a), self->ms, sizeof(double) * MS_COUNT * self->nm);
+  if (self->ms) memcpy(PyArray_DATA(a), self->ms, sizeof(wtimMotorState) * self->nm);
   Py_RETURN_NONE;
 }
 
 static PyObject* coupler_reset_motors(Coupler* self, PyObject* unused) {
-  if (self->ms) memset(self->ms, 0, sizeof(double) * MS_COUNT * self->nm);
+  if (self->ms) memset(self->ms, 0, sizeof(wtimMotorState) * self->nm);
   if (self->ms_synced) memset(self->ms_synced, 0, sizeof(double) * 2 * self->nm);
   Py_RETURN_NONE;
 }
@@ -2263,17 +2195,17 @@ static PyObject* coupler_motor_sync(Coupler* self, PyObject* unused) {
   p = PyTuple_New(self->nm);
   if (!d || !r || !p) goto fail;
   for (k = 0; k < self->nm; k++) {
-    const double* S = self->ms + MS_COUNT * k;
+    const wtimMotorState* S = self->ms + k;
     const double* E0 = self->ms_synced + 2 * k;
-    const double x = S[MS_EPOS] - E0[0], y = S[MS_ENEG] - E0[1];
+    const double x = S->energy_drawn - E0[0], y = S->energy_returned - E0[1];
     /* Python's max(x, 0.0) and min(y, 0.0): the first argument unless the second is beyond */
     if (put3(d, r, p, k, PyFloat_FromDouble(0.0 > x ? 0.0 : x),
-             PyFloat_FromDouble(0.0 < y ? 0.0 : y), PyFloat_FromDouble(S[MS_POWER])) < 0)
+             PyFloat_FromDouble(0.0 < y ? 0.0 : y), PyFloat_FromDouble(S->power)) < 0)
       goto fail;
   }
   for (k = 0; k < self->nm; k++) {
-    self->ms_synced[2 * k] = self->ms[MS_COUNT * k + MS_EPOS];
-    self->ms_synced[2 * k + 1] = self->ms[MS_COUNT * k + MS_ENEG];
+    self->ms_synced[2 * k] = self->ms[k].energy_drawn;
+    self->ms_synced[2 * k + 1] = self->ms[k].energy_returned;
   }
   return Py_BuildValue("(NNN)", d, r, p);
 fail:
@@ -2476,7 +2408,7 @@ static PyObject* coupler_bullet_attach(Coupler* self, PyObject* args) {
     PyErr_SetString(PyExc_TypeError, "bullet_attach: execute must be callable");
     return NULL;
   }
-  if (!self->rigid || !self->mp || self->nm != self->n) {
+  if (!self->rigid || !self->motors || self->nm != self->n) {
     PyErr_SetString(PyExc_ValueError, "bullet_attach: a rigid chassis with one motor per wheel "
                     "(set_rigid, set_motors) first");
     return NULL;
@@ -2799,7 +2731,7 @@ static PyMethodDef coupler_methods[] = {
     {"bullet_run", (PyCFunction)(void (*)(void))coupler_bullet_run, METH_FASTCALL,
      bullet_run_doc},
     {"set_damping", (PyCFunction)coupler_set_damping, METH_VARARGS, set_damping_doc},
-    {"set_motors", (PyCFunction)coupler_set_motors, METH_O, set_motors_doc},
+    {"set_motors", (PyCFunction)coupler_set_motors, METH_VARARGS, set_motors_doc},
     {"set_translation", (PyCFunction)coupler_set_translation, METH_O, set_translation_doc},
     {"set_mobility", (PyCFunction)coupler_set_mobility, METH_O, set_mobility_doc},
     {"drive", (PyCFunction)(void (*)(void))coupler_drive, METH_FASTCALL, drive_doc},
@@ -2888,7 +2820,8 @@ PyMODINIT_FUNC PyInit__wtim_sim(void) {
       "_wtim_sim.MotorModelError",
       "The motor model rejected a command or wheel speed (Coupler.rigid_step).",
       PyExc_ValueError, NULL);
-  if (PyModule_AddIntConstant(m, "BULLET_API_VERSION", WTIM_BULLET_API_VERSION) < 0) {
+  if (motor_model_add(m) < 0 ||
+      PyModule_AddIntConstant(m, "BULLET_API_VERSION", WTIM_BULLET_API_VERSION) < 0) {
     Py_DECREF(m);
     return NULL;
   }
