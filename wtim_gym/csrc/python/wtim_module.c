@@ -46,6 +46,7 @@ static const char* status_name(wtimStatus s) {
     case WTIM_ERR_OPTIONS: return "invalid options";
     case WTIM_ERR_STATE: return "invalid state";
     case WTIM_ERR_NO_SOLUTION: return "no solution";
+    case WTIM_ERR_MOTOR: return "invalid motor";
   }
   return "unknown error";
 }
@@ -1681,6 +1682,7 @@ PyMODINIT_FUNC PyInit__wtim(void) {
       {"ERR_OPTIONS", WTIM_ERR_OPTIONS},
       {"ERR_STATE", WTIM_ERR_STATE},
       {"ERR_NO_SOLUTION", WTIM_ERR_NO_SOLUTION},
+      {"ERR_MOTOR", WTIM_ERR_MOTOR},
       {"FLAG_CONTACT", WTIM_FLAG_CONTACT},
       {"FLAG_SINK_CLAMPED", WTIM_FLAG_SINK_CLAMPED},
       {"FLAG_REVERSED", WTIM_FLAG_REVERSED},

@@ -305,7 +305,7 @@ static void sweep(void) {
     memset(&e, 0x7f, sizeof e); /* no NUL anywhere: the library must terminate the message */
     wtimStatus st = wtim_forces(&s, &w, &o, &x, &r, (it & 7) == 7 ? NULL : &e);
     if ((int)st >= 0 && (int)st < 8) n_by_status[st]++;
-    CHECK(st >= WTIM_OK && st <= WTIM_ERR_NO_SOLUTION, "unknown status %d", (int)st);
+    CHECK(st >= WTIM_OK && st <= WTIM_ERR_MOTOR, "unknown status %d", (int)st);
     if (valid_branch) n_valid_branch++;
     if (st == WTIM_OK) {
       ++n_ok;
