@@ -27,7 +27,9 @@ Policy specs (``--policy``): ``random``, ``open_loop`` (constant full forward co
 wtim_gym envs only; ``heuristic:slip:cruise=0.6,slip_target=0.2`` sets its parameters), or a
 path to an SB3 model ``.zip`` (its VecNormalize statistics beside it: ``<stem>_vecnormalize.pkl``,
 ``best_vecnormalize.pkl`` for ``best_model.zip``, or ``vecnormalize.pkl``; or
-``--vecnormalize``). A model trained with an ``env_wrapper`` (residual or set-point action,
+``--vecnormalize``), or ``rllib:<checkpoint folder>`` (an RLlib PPO checkpoint of
+:mod:`agents.rllib_train`, acting deterministically; :mod:`agents.rllib_policy`, needs the
+``rllib`` extra). A model trained with an ``env_wrapper`` (residual or set-point action,
 :mod:`agents.wrappers`; read from the training's ``config.json`` or ``<stem>_config.json``
 beside the model) is run through the matching policy on the plain environment. A label may be
 given as ``label=spec``. Every policy exposes ``act(obs, info) -> action`` and ``reset()``.
@@ -219,11 +221,15 @@ def make_policy(spec: str, env, seed: int = 0):
         return _heuristic("naive", env)
     if spec.startswith("heuristic:"):
         return _heuristic(spec.split(":", 1)[1], env)
+    if spec.startswith("rllib:"):
+        from agents.rllib_policy import RLlibPolicy
+
+        return RLlibPolicy.load(spec.split(":", 1)[1], env.action_space)
     if spec.endswith(".zip") or Path(spec).suffix == ".zip" or Path(spec + ".zip").is_file():
         path = Path(spec if spec.endswith(".zip") else spec + ".zip")
         return wrap_trained(SB3Policy.load(path), path, env)
-    raise ValueError(f"unknown policy spec {spec!r}: random, open_loop, heuristic:<name> or a "
-                     "model .zip")
+    raise ValueError(f"unknown policy spec {spec!r}: random, open_loop, heuristic:<name>, "
+                     "rllib:<checkpoint> or a model .zip")
 
 
 # ---------------------------------------------------------------------------------- tables
@@ -467,6 +473,9 @@ def parse_policy_spec(spec: str) -> tuple[str, str]:
         p = Path(spec)
         kind = _sb3_algorithm(p).__name__.lower() if p.is_file() else "model"
         return f"{kind}:{p.parent.name}/{p.stem}", spec
+    if spec.startswith("rllib:"):
+        p = Path(spec.split(":", 1)[1])
+        return f"rllib:{p.parent.name}/{p.name}", spec
     return spec, spec
 
 
@@ -475,8 +484,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", help="environment id, e.g. wtim_gym/SinkageEscape-v0")
     ap.add_argument("--policy", action="append", default=[],
-                    help="random | open_loop | heuristic:<name> | model.zip (label=spec ok); "
-                         "repeatable")
+                    help="random | open_loop | heuristic:<name> | model.zip | "
+                         "rllib:<checkpoint> (label=spec ok); repeatable")
     ap.add_argument("--vecnormalize", default=None, help="VecNormalize stats for a single model")
     ap.add_argument("--episodes", type=positive_int, default=10)
     ap.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
