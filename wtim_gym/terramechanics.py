@@ -35,7 +35,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _wtim
-from .validation import check_int, check_real
+from .validation import check_bool, check_int, check_real
 
 __all__ = [
     "Soil",
@@ -61,6 +61,7 @@ __all__ = [
     "slip_sweep",
     "state_from_world",
     "grouser_ratio",
+    "pack_options",
     "pack_soils",
     "pack_wheels",
     "FLAGS",
@@ -86,7 +87,8 @@ def c_version() -> str:
 
 
 # --------------------------------------------------------------------------------------------
-# error messages: the C core names its struct fields; prefix them with the Python name.
+# error messages: the C core names the field at fault (wtimError.field, on _wtim.ModelError);
+# the message is prefixed with its Python name.
 
 _C_TO_PY = {
     "soil.kc_r": "Soil.kc_reece",
@@ -107,35 +109,26 @@ _C_TO_PY = {
 }
 
 
-def _py_name(msg: str) -> str | None:
-    """Python-side name of the field a C message starts with (``soil.phi = ...``)."""
-    head = msg
-    for sep in (" ", "[", ":"):
-        head = head.split(sep, 1)[0]
-    if head in _C_TO_PY:
-        return _C_TO_PY[head]
-    obj, _, fld = head.partition(".")
-    if not fld:
-        return None
-    if obj == "s" and fld in ("sinkage", "up_z", "v", "w", "normal"):  # C variable names
-        return _C_TO_PY["state." + fld]
-    if obj == "o":
-        obj = "options"
-        if "options." + fld in _C_TO_PY:
-            return _C_TO_PY["options." + fld]
-    owner = {"soil": "Soil", "wheel": "Wheel", "options": "ModelOptions"}.get(obj)
-    return f"{owner}.{fld}" if owner else None
+_OWNERS = {"soil": "Soil", "wheel": "Wheel", "options": "ModelOptions", "memory": "SoilMemory"}
+
+
+def _py_field(field: str) -> str | None:
+    """The Python name of a C field id (``wtimError.field``: ``soil.phi`` -> ``Soil.phi``)."""
+    if field in _C_TO_PY:
+        return _C_TO_PY[field]
+    obj, _, fld = field.partition(".")
+    owner = _OWNERS.get(obj)
+    return f"{owner}.{fld}" if owner and fld else None
 
 
 def _reraise(exc: ValueError, prefix: str = "") -> ValueError:
-    msg = str(exc)
-    body = msg
-    # batch messages start with "wheel <i>: "
-    lead = ""
-    if msg.startswith("wheel ") and ": " in msg and msg[6:7].isdigit():
-        lead, body = msg.split(": ", 1)
-        lead += ": "
-    name = _py_name(body)
+    """The core's refusal (``_wtim.ModelError``) as a ValueError whose message leads with the
+    Python name of the field at fault, taken from the error's field id, not from its text."""
+    if not isinstance(exc, _wtim.ModelError):
+        return ValueError(f"{prefix}{exc}")
+    lead = exc.lead                                    # "wheel <i>: " of a batch, or ""
+    body = str(exc)[len(lead):]
+    name = _py_field(exc.field)
     if name and not body.startswith(name):
         body = f"{name}: {body}"
     return ValueError(f"{prefix}{lead}{body}")
@@ -644,6 +637,14 @@ def pack_wheels(wheels: Wheel | Sequence[Wheel]) -> bytes:
     return _pack_run(wheels, Wheel, "wheel")
 
 
+def pack_options(options: ModelOptions) -> bytes:
+    """The packed ``wtimOptions`` of ``options``, for a C caller such as the simulation's
+    coupler (validated when ``options`` was made)."""
+    if not isinstance(options, ModelOptions):
+        raise TypeError(f"options must be a ModelOptions, got {type(options).__name__}")
+    return options._c
+
+
 def wheel_forces_batch(
     soil: Soil | Sequence[Soil] | bytes,
     wheel: Wheel | Sequence[Wheel] | bytes,
@@ -982,30 +983,46 @@ _MEM_DEF = _wtim.soil_memory_default()
 
 @dataclass(frozen=True)
 class SoilMemory:
-    """How wheels change the height grid (``wtimSoilMemory``); defaults are the C library's.
+    """How wheels change the soil (``wtimSoilMemory``, plastic memory and digging); defaults
+    are the C library's. Validated on construction; the ranges are the core's.
+
+    One type for the API (:func:`deform_grid`) and the simulation
+    (:class:`~wtim_gym.sim.terrain.Terrain`).
 
     Attributes:
-        dig_rate: depth excavated per metre of slip travel at slip 1 [m/m].
+        dig_rate: depth excavated per metre of slip travel (|ωy r − vx|·t) at slip 1 [m/m], in
+            [0, 1]; 0 turns digging off.
         dig_slip0: slip below which nothing is excavated [-], in [0, 1).
-        max_dig: deepest excavation below the undisturbed surface [m].
-        spoil_length: the spoil lands over this length behind the patch, in wheel radii [-].
+        max_dig: deepest excavation below the undisturbed surface [m], in [0, 100].
+        spoil_length: the spoil lands over this length behind the patch, in wheel radii [-],
+            in (0, 100].
+        compaction: keep a compaction memory (multi-pass): soil a wheel compacted by d below
+            the present surface reloads rigidly to the pressure it carried and yields along the
+            virgin curve beyond it (the core's ``wtimState.preload``; Wong, *Theory of Ground
+            Vehicles*, repetitive loading). A :class:`~wtim_gym.sim.terrain.Terrain` then keeps
+            its ``preload`` grid; :func:`deform_grid` takes that grid as its ``preload``
+            argument. Off (the default) a following wheel sinks into a rut floor as into fresh
+            soil.
     """
 
     dig_rate: float = _MEM_DEF[0]
     dig_slip0: float = _MEM_DEF[1]
     max_dig: float = _MEM_DEF[2]
     spoil_length: float = _MEM_DEF[3]
+    compaction: bool = False
 
     def __post_init__(self) -> None:
+        check_bool(self.compaction, "SoilMemory.compaction")
         for f in ("dig_rate", "dig_slip0", "max_dig", "spoil_length"):
             _freeze(self, f, _as_float("SoilMemory", f, getattr(self, f)))
         try:
             _wtim.soil_memory_check(self.astuple())
         except ValueError as e:
-            raise ValueError(f"SoilMemory.{str(e).split(' ', 1)[0].split('.', 1)[-1]}: {e}") \
-                from None
+            raise _reraise(e) from None
 
     def astuple(self) -> tuple[float, float, float, float]:
+        """The four numbers of the core's ``wtimSoilMemory`` (``compaction`` is whether a
+        preload grid is kept, not a field of it)."""
         return (self.dig_rate, self.dig_slip0, self.max_dig, self.spoil_length)
 
 

@@ -314,16 +314,9 @@ class SinkageEscapeEnv(RoverEnv):
         # wheel's own circle (a near-vertical wall under WTIM's sinkage measured at the wheel
         # centre), which no controller climbs; the rover keeps its settled pose and static
         # sinkage in the start holes (the coupler reads the map and the heights in place)
-        trap_cells = t.soil_map == 1
-        h_start, h0_start = t.heights.copy(), t.heights0.copy()
-        t.soil_map[trap_cells] = 2
-        try:
+        # (the start holes were dug, loosened, not compacted: the preload stays 0)
+        with t.restoring(soil_swap={1: 2}):
             sim.step(int(round(c["settle_time"] / sim.dt)))
-        finally:
-            t.soil_map[trap_cells] = 1
-            t.heights[...] = h_start
-            t.heights0[...] = h0_start
-            t.preload[...] = 0.0  # the start holes were dug (loosened), not compacted
         sim.reset_meters()
         self._success = False
         self._tip_cos = math.cos(math.radians(c["tip_angle"]))

@@ -73,7 +73,15 @@ from wtim_gym.sim.rover_assets import (
 )
 from wtim_gym.sim.rover_config import RoverConfig, load_rover_config
 from wtim_gym.sim.terrain import Terrain
-from wtim_gym.terramechanics import ModelOptions, Wheel, steady_state, wheel_forces
+from wtim_gym.terramechanics import (
+    ModelOptions,
+    Wheel,
+    pack_options,
+    pack_soils,
+    pack_wheels,
+    steady_state,
+    wheel_forces,
+)
 from wtim_gym.validation import check_real
 
 __all__ = ["Simulation", "SimulationError", "WheelReadout"]
@@ -253,8 +261,8 @@ class Simulation:
                                 self.cfg.avionics_power, self.gravity)
         self._mode = CONTROL_MODES.index(control)
         self._coupler = _wtim_sim.Coupler(
-            b"".join(s._c for s in self.terrain.soils), b"".join(w._c for w in self.wheels),
-            self.options._c, self.terrain.memory.as_tuple(), self.terrain.heights,
+            pack_soils(self.terrain.soils), pack_wheels(self.wheels),
+            pack_options(self.options), self.terrain.memory.astuple(), self.terrain.heights,
             self.terrain.heights0, (self.terrain.x0, self.terrain.y0),
             (self.terrain.dx, self.terrain.dy), self.terrain.soil_map, gravity=self.gravity,
             preload=self.terrain.preload if self.terrain.memory.compaction else None)

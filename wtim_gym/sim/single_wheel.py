@@ -56,7 +56,16 @@ import numpy as np
 from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
 from wtim_gym.sim.terrain import SoilMemory, Terrain
-from wtim_gym.terramechanics import ModelOptions, Soil, Wheel, steady_state, wheel_forces
+from wtim_gym.terramechanics import (
+    ModelOptions,
+    Soil,
+    Wheel,
+    pack_options,
+    pack_soils,
+    pack_wheels,
+    steady_state,
+    wheel_forces,
+)
 
 __all__ = ["RigResult", "SingleWheelRig"]
 
@@ -200,7 +209,7 @@ class SingleWheelRig:
         # the C coupler, as Simulation builds it
         t = self.terrain
         self._coupler = _wtim_sim.Coupler(
-            b"".join(s._c for s in t.soils), wheel._c, self.options._c, t.memory.as_tuple(),
+            pack_soils(t.soils), pack_wheels(wheel), pack_options(self.options), t.memory.astuple(),
             t.heights, t.heights0, (t.x0, t.y0), (t.dx, t.dy), t.soil_map, gravity=GRAVITY)
         self._coupler.set_damping(*self._damping(float(damping_ratio), total_mass))
         self._readout = np.zeros((1, 16))

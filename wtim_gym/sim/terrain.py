@@ -23,60 +23,15 @@ All generators are seeded and deterministic.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 
 import numpy as np
 
-from wtim_gym import _wtim_sim
 from wtim_gym.sim import portable
-from wtim_gym.terramechanics import Soil
-from wtim_gym.validation import check_bool, check_real
+from wtim_gym.terramechanics import HeightGrid, Soil, SoilMemory
 
-__all__ = ["SoilMemory", "Terrain"]
-
-_MEM_DEFAULT = _wtim_sim.memory_default()
-
-
-@dataclass(frozen=True)
-class SoilMemory:
-    """How wheels change the soil (plastic memory, digging). Validated on construction.
-
-    Attributes:
-        dig_rate: depth excavated per metre of slip travel (|ωy r − vx|·t) at slip 1 [m/m];
-            0 turns digging off. Calibrated against MER's measured 1–5 mm of extra sinkage per
-            metre of near-100 %-slip wheel travel (Spirit at Troy, Opportunity at Purgatory;
-            docs/rovers.md) scaled to loose sand.
-        dig_slip0: slip ratio below which nothing is excavated [-].
-        max_dig: deepest excavation below the undisturbed surface [m].
-        spoil_length: spoil lands over this many wheel radii behind the contact patch [-].
-        compaction: keep the compaction memory :attr:`Terrain.preload` (multi-pass): soil a
-            wheel compacted by d below the present surface reloads rigidly to the pressure it
-            carried and yields along the virgin curve beyond it (the core's
-            ``wtimState.preload``; Wong, *Theory of Ground Vehicles*, repetitive loading).
-            Off (the default) a following wheel sinks into a rut floor as into fresh soil.
-    """
-
-    dig_rate: float = _MEM_DEFAULT[0]
-    dig_slip0: float = _MEM_DEFAULT[1]
-    max_dig: float = _MEM_DEFAULT[2]
-    spoil_length: float = _MEM_DEFAULT[3]
-    compaction: bool = False
-
-    def __post_init__(self) -> None:
-        check_bool(self.compaction, "SoilMemory.compaction")
-        for name in ("dig_rate", "dig_slip0", "max_dig", "spoil_length"):  # ranges: the core's
-            check_real(getattr(self, name), f"SoilMemory.{name}", allow_inf=True)
-        try:
-            _wtim_sim.memory_check(*self.as_tuple())
-        except ValueError as exc:
-            raise ValueError(str(exc).replace("memory.", "SoilMemory.")) from None
-
-    def as_tuple(self) -> tuple[float, float, float, float]:
-        """The four numbers of the C core's ``wtimSoilMemory`` (``compaction`` is whether the
-        :class:`Terrain` hands its preload grid to the core)."""
-        return (float(self.dig_rate), float(self.dig_slip0), float(self.max_dig),
-                float(self.spoil_length))
+__all__ = ["SoilMemory", "Terrain"]  # SoilMemory: wtim_gym.terramechanics's, the one type
 
 
 def _as_soil(soil: Soil | str) -> Soil:
@@ -139,6 +94,9 @@ class Terrain:
         self.memory = memory or SoilMemory()
         self.heights0 = h
         self.heights = h.copy()
+        #: the current surface as the API's grid type (it references :attr:`heights`: the
+        #: ruts and digging edit that array in place, and every query sees them)
+        self.grid = HeightGrid(self.heights, self.x0, self.y0, self.dx, self.dy)
         #: (ny, nx) compaction memory [m]: how deep each cell's soil was compacted below the
         #: present surface (read and updated by the core when ``memory.compaction`` is on)
         self.preload = np.zeros_like(h)
@@ -156,12 +114,10 @@ class Terrain:
 
     def height(self, x: np.ndarray | float, y: np.ndarray | float
                ) -> tuple[np.ndarray, np.ndarray]:
-        """Current surface height [m] and unit upward normal at world points (x, y)."""
-        from wtim_gym import _wtim
-
-        xa = np.atleast_1d(np.asarray(x, dtype=np.float64))
-        ya = np.atleast_1d(np.asarray(y, dtype=np.float64))
-        h, n, _ = _wtim.grid_query(self.heights, self.x0, self.y0, self.dx, self.dy, xa, ya)
+        """Current surface height [m] and unit upward normal at world points (x, y), as 1-D
+        arrays (points outside are clamped to the border; :meth:`HeightGrid.query`)."""
+        h, n, _ = self.grid.query(np.atleast_1d(np.asarray(x, dtype=np.float64)),
+                                  np.atleast_1d(np.asarray(y, dtype=np.float64)))
         return h, n
 
     def soil_index(self, x: float, y: float) -> int:
@@ -182,6 +138,37 @@ class Terrain:
         identity)."""
         self.heights[...] = self.heights0
         self.preload[...] = 0.0
+
+    @contextmanager
+    def restoring(self, soil_swap: Mapping[int, int] | None = None) -> Iterator[Terrain]:
+        """A block whose marks on the soil are undone when it ends, also by an exception.
+
+        Inside, the cells of soil ``i`` read as soil ``soil_swap[i]`` (indices into
+        :attr:`soils`). On exit the soil map, :attr:`heights`, :attr:`heights0` and
+        :attr:`preload` get their values from the block's start back, in place, so the
+        simulation's references stay valid. For example, to let a rover settle on a firmer
+        soil than the one it then drives on, leaving no footprint::
+
+            with terrain.restoring(soil_swap={1: 2}):
+                sim.step(n_settle)
+        """
+        swap = dict(soil_swap or {})
+        for src, dst in swap.items():
+            for name, k in (("soil_swap key", src), ("soil_swap value", dst)):
+                if not (isinstance(k, int | np.integer) and 0 <= k < len(self.soils)):
+                    raise ValueError(f"{name} {k!r} is invalid: must be a soil index in "
+                                     f"[0, {len(self.soils)})")
+        cells = {src: self.soil_map == src for src in swap}
+        saved = (self.soil_map.copy(), self.heights.copy(), self.heights0.copy(),
+                 self.preload.copy())
+        for src, dst in swap.items():
+            self.soil_map[cells[src]] = dst
+        try:
+            yield self
+        finally:
+            for array, value in zip((self.soil_map, self.heights, self.heights0, self.preload),
+                                    saved, strict=True):
+                array[...] = value
 
     def cell_xy(self) -> tuple[np.ndarray, np.ndarray]:
         """World x (nx,) and y (ny,) coordinates of the samples [m]."""

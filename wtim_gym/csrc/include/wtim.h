@@ -29,6 +29,7 @@ extern "C" {
 
 #define WTIM_MAX_QUAD      32         /* largest Gauss-Legendre rule / points per segment     */
 #define WTIM_ERRLEN        256        /* size of wtimError.msg                                 */
+#define WTIM_FIELDLEN      32         /* size of wtimError.field                               */
 
 /*---------------------------------- status, flags and choices --------------------------------*/
 
@@ -158,8 +159,14 @@ typedef struct wtimResult_ {          /* what the soil does to the wheel        
   int    flags;                       /* OR of wtimFlag                                        */
 } wtimResult;
 
-typedef struct wtimError_ {           /* human-readable reason for a non-OK status             */
-  char msg[WTIM_ERRLEN];              /* names the parameter and its valid range               */
+typedef struct wtimError_ {           /* why a function returned a non-OK status               */
+  char msg[WTIM_ERRLEN];              /* human-readable: names the parameter and its valid range */
+  char field[WTIM_FIELDLEN];          /* the field or argument at fault, for programs: a struct
+                                         field "soil.phi", "wheel.hg", "options.n_theta",
+                                         "state.v", "memory.dig_rate", "motor.k_t", or a
+                                         function argument "load", "slip", "dt", "r", "N0";
+                                         "" when no one field is (a NULL pointer, a combination
+                                         of arguments, an internal failure)                   */
 } wtimError;
 
 /*------------------------------------------- API ---------------------------------------------*/

@@ -51,13 +51,35 @@ static const char* status_name(wtimStatus s) {
   return "unknown error";
 }
 
-/* Raise ValueError from a C status and message; returns NULL. */
+/* obj.name = value, stealing value (NULL: an error is set); 0 or -1. */
+static int set_attr(PyObject* obj, const char* name, PyObject* value) {
+  int rc;
+  if (!value) return -1;
+  rc = PyObject_SetAttrString(obj, name, value);
+  Py_DECREF(value);
+  return rc;
+}
+
+/* _wtim.ModelError: a ValueError from the C core, carrying wtimError's field id (set at import). */
+static PyObject* ModelError = NULL;
+
+/* Raise ModelError from a C status and wtimError: the message (after prefix, e.g. "wheel 3: "),
+ * with the attributes field (wtimError.field), status (the wtimStatus) and lead (prefix or "")
+ * for programs, so that no one parses the message; returns NULL. */
 static PyObject* raise_status(wtimStatus s, const wtimError* err, const char* prefix) {
   const char* msg = (err && err->msg[0]) ? err->msg : status_name(s);
-  if (prefix)
-    PyErr_Format(PyExc_ValueError, "%s%s", prefix, msg);
-  else
-    PyErr_SetString(PyExc_ValueError, msg);
+  PyObject* text = PyUnicode_FromFormat("%s%s", prefix ? prefix : "", msg);
+  PyObject* exc = text ? PyObject_CallOneArg(ModelError, text) : NULL;
+  Py_XDECREF(text);
+  if (!exc) return NULL;
+  if (set_attr(exc, "field", PyUnicode_FromString(err ? err->field : "")) < 0 ||
+      set_attr(exc, "status", PyLong_FromLong((long)s)) < 0 ||
+      set_attr(exc, "lead", PyUnicode_FromString(prefix ? prefix : "")) < 0) {
+    Py_DECREF(exc);
+    return NULL;
+  }
+  PyErr_SetObject(ModelError, exc);
+  Py_DECREF(exc);
   return NULL;
 }
 
@@ -443,7 +465,7 @@ static PyObject* py_forces(PyObject* self, PyObject* const* args, Py_ssize_t nar
   wtimState st;
   wtimResult res;
   wtimError err;
-  err.msg[0] = 0;
+  err.msg[0] = err.field[0] = 0;
   if (get_struct(args[0], &soil, sizeof soil, "soil") < 0) return NULL;
   if (get_struct(args[1], &wheel, sizeof wheel, "wheel") < 0) return NULL;
   if (get_options(args[2], &opt) < 0) return NULL;
@@ -702,7 +724,7 @@ static PyObject* py_forces_batch(PyObject* self, PyObject* const* args, Py_ssize
     wtimStatus first = WTIM_OK;
     npy_intp first_bad = -1;
     wtimError err;
-    err.msg[0] = 0;
+    err.msg[0] = err.field[0] = 0;
     int bad_up = 0;
     npy_intp bad_up_i = -1;
 
@@ -738,7 +760,7 @@ static PyObject* py_forces_batch(PyObject* self, PyObject* const* args, Py_ssize
       chunk_params(&pw, sizeof(wtimWheel), k, &wb, &wi);
       int bad = -1;
       wtimError cerr;
-      cerr.msg[0] = 0;
+      cerr.msg[0] = cerr.field[0] = 0;
       wtimStatus s = wtim_forces_batch(cnt, (const wtimSoil*)sb, si, (const wtimWheel*)wb, wi,
                                        &opt, st, res, &bad, first == WTIM_OK ? &cerr : NULL);
       if (s != WTIM_OK && first == WTIM_OK) {
@@ -815,7 +837,7 @@ static PyObject* py_steady_state(PyObject* self, PyObject* const* args, Py_ssize
   wtimOptions opt;
   wtimResult res;
   wtimError err;
-  err.msg[0] = 0;
+  err.msg[0] = err.field[0] = 0;
   double load, slip, beta, tol;
   if (get_struct(args[0], &soil, sizeof soil, "soil") < 0) return NULL;
   if (get_struct(args[1], &wheel, sizeof wheel, "wheel") < 0) return NULL;
@@ -879,7 +901,7 @@ static PyObject* py_state_from_world(PyObject* self, PyObject* const* args, Py_s
     return NULL;
   wtimState st;
   wtimError err;
-  err.msg[0] = 0;
+  err.msg[0] = err.field[0] = 0;
   memset(&st, 0, sizeof st);
   wtimStatus s = wtim_state_from_world(R01, N0, v0, W0, spin, dist, r, &st, R02, &err);
   if (s != WTIM_OK) return raise_status(s, &err, NULL);
@@ -906,7 +928,7 @@ static PyObject* py_state_from_axle(PyObject* self, PyObject* const* args, Py_ss
     return NULL;
   wtimState st;
   wtimError err;
-  err.msg[0] = 0;
+  err.msg[0] = err.field[0] = 0;
   memset(&st, 0, sizeof st);
   wtimStatus s = wtim_state_from_axle(axle, N0, v0, w0, dist, r, &st, R02, &err);
   if (s != WTIM_OK) return raise_status(s, &err, NULL);
@@ -1125,7 +1147,7 @@ static PyObject* py_forces_world(PyObject* self, PyObject* const* args, Py_ssize
     wtimStatus first = WTIM_OK;
     npy_intp first_bad = -1;
     wtimError err;
-    err.msg[0] = 0;
+    err.msg[0] = err.field[0] = 0;
     wtimResult res[CHUNK];
     PyThreadState* ts = NULL;
     if (n >= GIL_RELEASE_N) ts = PyEval_SaveThread();
@@ -1147,7 +1169,7 @@ static PyObject* py_forces_world(PyObject* self, PyObject* const* args, Py_ssize
       chunk_params(&pw, sizeof(wtimWheel), k, &wb, &wi);
       int bad = -1;
       wtimError cerr;
-      cerr.msg[0] = 0;
+      cerr.msg[0] = cerr.field[0] = 0;
       wtimStatus s = wtim_forces_world(cnt, &g, pre, (const wtimSoil*)sb, si,
                                        (const wtimWheel*)wb, wi, &opt, pp + 3 * k, aa + 3 * k,
                                        vv + 3 * k, ww + 3 * k, of + 3 * k, om + 3 * k,
@@ -1246,7 +1268,7 @@ static PyObject* py_soil_memory_default(PyObject* self, PyObject* unused) {
 static PyObject* py_soil_memory_check(PyObject* self, PyObject* obj) {
   wtimSoilMemory m;
   wtimError e;
-  e.msg[0] = 0;
+  e.msg[0] = e.field[0] = 0;
   if (get_memory(obj, &m) < 0) return NULL;
   wtimStatus st = wtim_soil_memory_check(&m, &e);
   if (st != WTIM_OK) return raise_status(st, &e, NULL);
@@ -1326,7 +1348,7 @@ static PyObject* py_grid_deform(PyObject* self, PyObject* const* args, Py_ssize_
     double total = 0.0;
     wtimResult res[CHUNK];
     wtimError err;
-    err.msg[0] = 0;
+    err.msg[0] = err.field[0] = 0;
     for (npy_intp k = 0; k < n || k == 0; k += CHUNK) {
       int cnt = (int)((n - k) < CHUNK ? (n - k) : CHUNK);
       for (int j = 0; j < cnt; ++j) {
@@ -1660,6 +1682,16 @@ PyMODINIT_FUNC PyInit__wtim(void) {
   for (int i = 0; i < CHUNK; ++i) g_iota[i] = i;
   PyObject* m = PyModule_Create(&moddef);
   if (!m) return NULL;
+  ModelError = PyErr_NewExceptionWithDoc(
+      "wtim_gym._wtim.ModelError",
+      "The C core refused an input: a ValueError whose field attribute is wtimError.field (the\n"
+      "struct field or argument at fault, e.g. 'soil.phi', 'load'; '' if none), status the\n"
+      "wtimStatus and lead the batch prefix of the message ('wheel 3: ' or '').",
+      PyExc_ValueError, NULL);
+  if (!ModelError || PyModule_AddObjectRef(m, "ModelError", ModelError) < 0) {
+    Py_DECREF(m);
+    return NULL;
+  }
   if (PyModule_AddObject(m, "SOIL_FIELDS", str_tuple(soil_fields, SOIL_NF)) < 0 ||
       PyModule_AddObject(m, "WHEEL_FIELDS", str_tuple(wheel_fields, WHEEL_NF)) < 0 ||
       PyModule_AddObject(m, "OPTIONS_FIELDS", str_tuple(opt_fields, OPT_NF)) < 0 ||

@@ -2771,30 +2771,9 @@ static PyTypeObject CouplerType = {
     .tp_getset = coupler_getset,
 };
 
-static PyObject* py_memory_default(PyObject* self, PyObject* unused) {
-  wtimSoilMemory m;
-  wtim_soil_memory_default(&m);
-  return Py_BuildValue("(dddd)", m.dig_rate, m.dig_slip0, m.max_dig, m.spoil_length);
-}
-
-static PyObject* py_memory_check(PyObject* self, PyObject* args) {
-  wtimSoilMemory m;
-  wtimError err;
-  if (!PyArg_ParseTuple(args, "dddd", &m.dig_rate, &m.dig_slip0, &m.max_dig, &m.spoil_length))
-    return NULL;
-  if (wtim_soil_memory_check(&m, &err) != WTIM_OK) {
-    PyErr_SetString(PyExc_ValueError, err.msg);
-    return NULL;
-  }
-  Py_RETURN_NONE;
-}
-
-static PyMethodDef module_methods[] = {
-    {"memory_default", py_memory_default, METH_NOARGS,
-     "memory_default() -> (dig_rate, dig_slip0, max_dig, spoil_length)"},
-    {"memory_check", py_memory_check, METH_VARARGS,
-     "memory_check(dig_rate, dig_slip0, max_dig, spoil_length): ValueError naming the field"},
-    {NULL, NULL, 0, NULL}};
+/* The soil memory's defaults and checks are _wtim's (wtim_gym.terramechanics.SoilMemory): one
+ * type for the API and the simulation. */
+static PyMethodDef module_methods[] = {{NULL, NULL, 0, NULL}};
 
 static struct PyModuleDef moduledef = {PyModuleDef_HEAD_INIT, "_wtim_sim",
                                        "Hot path of wtim_gym.sim (see wtim_sim_module.c).", -1,

@@ -72,7 +72,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
   if (o->pressure == WTIM_PRESSURE_BEKKER) {
     const double k = soil->kc / wheel->b + soil->kphi;
     if (!(k > 0.0))
-      return wtim__fail(err, WTIM_ERR_SOIL,
+      return wtim__fail(err, WTIM_ERR_SOIL, "soil.kphi",
                         "soil.kc / wheel.b + soil.kphi = %g N/m^(n+2) is invalid: Bekker's "
                         "modulus must be > 0 (kc = %g, b = %g, kphi = %g)",
                         k, soil->kc, wheel->b, soil->kphi);
@@ -81,7 +81,7 @@ static wtimStatus prepare(wtimCtx* c, const wtimSoil* soil, const wtimWheel* whe
   } else {
     const double k = soil->c * soil->kc_r + soil->gamma * wheel->b * soil->kphi_r;
     if (!(k > 0.0))
-      return wtim__fail(err, WTIM_ERR_SOIL,
+      return wtim__fail(err, WTIM_ERR_SOIL, "soil.kphi_r",
                         "soil.c * soil.kc_r + soil.gamma * wheel.b * soil.kphi_r = %g Pa is "
                         "invalid: Reece's modulus must be > 0",
                         k);
@@ -164,10 +164,10 @@ static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wti
   wtimStatus st;
   double nn, ny, nz, wfwd;
   int i;
-  if (!out) return wtim__fail(err, WTIM_ERR_NULL, "out is NULL");
+  if (!out) return wtim__fail(err, WTIM_ERR_NULL, "", "out is NULL");
   memset(out, 0, sizeof(*out));
   if (!soil || !wheel || !opt || !state)
-    return wtim__fail(err, WTIM_ERR_NULL, "soil, wheel, options and state must not be NULL");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "soil, wheel, options and state must not be NULL");
   if (!(checked & CHECKED_OPTIONS) && (st = wtim_options_check(opt, err)) != WTIM_OK) return st;
   if (!(checked & CHECKED_SOIL) && (st = wtim_soil_check(soil, opt, err)) != WTIM_OK) return st;
   if (!(checked & CHECKED_WHEEL) && (st = wtim_wheel_check(wheel, err)) != WTIM_OK) return st;
@@ -250,7 +250,7 @@ static wtimStatus forces(const wtimSoil* soil, const wtimWheel* wheel, const wti
   for (i = 0; i < 3; i++) {
     if (!wtim__finite(out->force[i]) || !wtim__finite(out->torque[i])) {
       memset(out, 0, sizeof(*out));
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "",
                         "internal: non-finite force for this state (please report it); "
                         "sinkage = %g m, v = (%g, %g, %g), w = (%g, %g, %g)",
                         state->sinkage, state->v[0], state->v[1], state->v[2], state->w[0],
@@ -275,10 +275,10 @@ wtimStatus wtim_forces_batch(int n, const wtimSoil* soils, const int* soil_idx,
   const wtimWheel* wheel_ok[BATCH_CACHE] = {0};
   int i, k, opt_ok, ns = 0, nw = 0;
   if (bad) *bad = -1;
-  if (n < 0) return wtim__fail(err, WTIM_ERR_STATE, "n = %d is invalid: must be >= 0", n);
+  if (n < 0) return wtim__fail(err, WTIM_ERR_STATE, "n", "n = %d is invalid: must be >= 0", n);
   if (n == 0) return WTIM_OK;
   if (!soils || !wheels || !opt || !states || !out)
-    return wtim__fail(err, WTIM_ERR_NULL, "soils, wheels, options, states and out must not be NULL");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "soils, wheels, options, states and out must not be NULL");
   /* the options once for the whole batch, a soil or wheel once while it is among the last few
    * that passed (results and error reports are those of checking every wheel) */
   opt_ok = wtim_options_check(opt, 0) == WTIM_OK;
@@ -308,7 +308,7 @@ wtimStatus wtim_forces_batch(int n, const wtimSoil* soils, const int* soil_idx,
       first = st;
       if (bad) *bad = i;
       if (err) {
-        memcpy(err->msg, e.msg, sizeof(err->msg));
+        *err = e;
       }
     }
   }

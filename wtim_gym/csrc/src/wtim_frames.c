@@ -13,24 +13,24 @@ wtimStatus wtim_state_from_world(const double R01[9], const double N0[3], const 
   double N[3], N1[3], nn, ty, c, s, w2[3];
   int i, j;
   if (!R01 || !N0 || !v0 || !W0 || !st || !R02)
-    return wtim__fail(err, WTIM_ERR_NULL, "wtim_state_from_world: NULL argument");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "wtim_state_from_world: NULL argument");
   for (i = 0; i < 9; i++)
     if (!wtim__finite(R01[i]) || fabs(R01[i]) > 1.0 + 1e-6)
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "R01",
                         "R01[%d] = %g is invalid: a rotation matrix has finite entries in [-1, 1]",
                         i, R01[i]);
   for (i = 0; i < 3; i++)
     if (!wtim__finite(N0[i]) || !wtim__finite(v0[i]) || !wtim__finite(W0[i]))
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "",
                         "N0, v0 and W0 must be finite (component %d: %g, %g, %g)", i, N0[i], v0[i],
                         W0[i]);
   if (!wtim__finite(spin) || !wtim__finite(dist))
-    return wtim__fail(err, WTIM_ERR_STATE, "spin = %g and dist = %g must be finite", spin, dist);
+    return wtim__fail(err, WTIM_ERR_STATE, "", "spin = %g and dist = %g must be finite", spin, dist);
   if (!(r > 0.0) || !wtim__finite(r))
-    return wtim__fail(err, WTIM_ERR_WHEEL, "r = %g is invalid: must be finite and > 0 m", r);
+    return wtim__fail(err, WTIM_ERR_WHEEL, "r", "r = %g is invalid: must be finite and > 0 m", r);
   nn = sqrt(N0[0] * N0[0] + N0[1] * N0[1] + N0[2] * N0[2]);
   if (!(nn > 1e-12))
-    return wtim__fail(err, WTIM_ERR_STATE, "N0 has length %g: must be a non-zero vector", nn);
+    return wtim__fail(err, WTIM_ERR_STATE, "N0", "N0 has length %g: must be a non-zero vector", nn);
   for (i = 0; i < 3; i++) N[i] = N0[i] / nn;
 
   mat_tvec(R01, N, N1);                /* N in Sigma1 */

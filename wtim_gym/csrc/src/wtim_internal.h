@@ -288,6 +288,8 @@ static inline int wtim__add_break(double* pts, int n, double x) {
 }
 
 /* Error helper: formats into err (if not NULL) and returns status. */
-wtimStatus wtim__fail(wtimError* err, wtimStatus st, const char* fmt, ...);
+/* Fill err (if not NULL) with the field id (NULL: "") and the printf-formatted message; returns
+ * st.  field: the wtim struct field or argument at fault, as wtimError.field documents. */
+wtimStatus wtim__fail(wtimError* err, wtimStatus st, const char* field, const char* fmt, ...);
 
 #endif /* WTIM_INTERNAL_H_ */

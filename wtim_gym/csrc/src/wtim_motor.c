@@ -1,5 +1,6 @@
 /* wtim_motor.c -- the wheel motor model (wtim_motor.h): command law, limits, semi-implicit step. */
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "wtim_internal.h"
@@ -22,19 +23,23 @@ wtimStatus wtim_motor_check(const wtimMotor* m, wtimError* err) {
       {"inertia", m ? m->inertia : 0, 0.0, INFINITY, 0, 0},
   };
   size_t k;
-  if (!m) return wtim__fail(err, WTIM_ERR_NULL, "motor is NULL");
+  if (!m) return wtim__fail(err, WTIM_ERR_NULL, "", "motor is NULL");
   for (k = 0; k < sizeof(f) / sizeof(f[0]); k++) {
     const double x = f[k].value;
     const int ok = (wtim__finite(x) || (f[k].allow_inf && x == INFINITY)) &&
                    (f[k].lo_open ? x > f[k].lo : x >= f[k].lo) && x <= f[k].hi;
-    if (!ok)
-      return wtim__fail(err, WTIM_ERR_MOTOR, "motor.%s = %g is invalid: must be %s in %s%g, %g%s",
+    if (!ok) {
+      char field[WTIM_FIELDLEN];
+      snprintf(field, sizeof(field), "motor.%s", f[k].name);
+      return wtim__fail(err, WTIM_ERR_MOTOR, field,
+                        "motor.%s = %g is invalid: must be %s in %s%g, %g%s",
                         f[k].name, x, f[k].allow_inf ? "a number or +inf" : "finite",
                         f[k].lo_open ? "(" : "[", f[k].lo, f[k].hi,
                         f[k].hi == INFINITY && !f[k].allow_inf ? ")" : "]");
+    }
   }
   if (m->feedforward != 0 && m->feedforward != 1)
-    return wtim__fail(err, WTIM_ERR_MOTOR, "motor.feedforward = %d is invalid: must be 0 or 1",
+    return wtim__fail(err, WTIM_ERR_MOTOR, "motor.feedforward", "motor.feedforward = %d is invalid: must be 0 or 1",
                       m->feedforward);
   return WTIM_OK;
 }
@@ -158,16 +163,16 @@ wtimStatus wtim_motor_step(const wtimMotor* m, wtimMotorState* s, wtimMotorMode 
   wtimStatus st;
   wtimMotorDemand d;
   double tau;
-  if (!s) return wtim__fail(err, WTIM_ERR_NULL, "state is NULL");
+  if (!s) return wtim__fail(err, WTIM_ERR_NULL, "", "state is NULL");
   if ((st = wtim_motor_check(m, err)) != WTIM_OK) return st;
   if (mode < WTIM_MOTOR_SPEED || mode > WTIM_MOTOR_VOLTAGE)
-    return wtim__fail(err, WTIM_ERR_STATE, "mode = %d is invalid: must be in [0, 3]", (int)mode);
+    return wtim__fail(err, WTIM_ERR_STATE, "mode", "mode = %d is invalid: must be in [0, 3]", (int)mode);
   if (!wtim__finite(cmd) || !wtim__finite(w) || !wtim__finite(tau_ext))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "",
                       "cmd = %g, w = %g, tau_ext = %g are invalid: must be finite", cmd, w,
                       tau_ext);
   if (!(dt > 0.0) || !wtim__finite(dt))
-    return wtim__fail(err, WTIM_ERR_STATE, "dt = %g is invalid: must be finite and > 0", dt);
+    return wtim__fail(err, WTIM_ERR_STATE, "dt", "dt = %g is invalid: must be finite and > 0", dt);
   wtim_motor_demand(m, s, mode, cmd, w, &d);
   tau = d.torque;
   if (m->inertia > 0.0) {

@@ -13,9 +13,10 @@ const char* wtim_version(void) {
       WTIM_VERSION_PATCH);
 }
 
-wtimStatus wtim__fail(wtimError* err, wtimStatus st, const char* fmt, ...) {
+wtimStatus wtim__fail(wtimError* err, wtimStatus st, const char* field, const char* fmt, ...) {
   if (err) {
     va_list ap;
+    snprintf(err->field, sizeof(err->field), "%s", field ? field : "");
     va_start(ap, fmt);
     vsnprintf(err->msg, sizeof(err->msg), fmt, ap);
     va_end(ap);
@@ -73,25 +74,26 @@ static int in_range(double x, double lo, int lo_open, double hi, int hi_open) {
 #define CHECK(st, obj, field, lo, lo_open, hi, hi_open, why)                                     \
   do {                                                                                           \
     if (!in_range((obj)->field, lo, lo_open, hi, hi_open))                                       \
-      return wtim__fail(err, st, "%s.%s = %g is invalid: must be finite and in %s%g, %g%s%s",   \
+      return wtim__fail(err, st, #obj "." #field,                                                \
+                        "%s.%s = %g is invalid: must be finite and in %s%g, %g%s%s",             \
                         #obj, #field, (obj)->field, (lo_open) ? "(" : "[", (double)(lo),        \
                         (double)(hi), (hi_open) ? ")" : "]", why);                               \
   } while (0)
 
 wtimStatus wtim_soil_check(const wtimSoil* soil, const wtimOptions* opt, wtimError* err) {
-  if (!soil) return wtim__fail(err, WTIM_ERR_NULL, "soil is NULL");
+  if (!soil) return wtim__fail(err, WTIM_ERR_NULL, "", "soil is NULL");
   CHECK(WTIM_ERR_SOIL, soil, c, 0.0, 0, 1e8, 0, " Pa");
   CHECK(WTIM_ERR_SOIL, soil, phi, 0.0, 0, 1.4, 0, " rad (0 to ~80 deg)");
   CHECK(WTIM_ERR_SOIL, soil, n, 0.0, 1, 3.0, 0, "");
   CHECK(WTIM_ERR_SOIL, soil, n1, -3.0, 0, 3.0, 0, "");
   if (!(soil->n + soil->n1 > 0.0 && soil->n + soil->n1 <= 3.0))
-    return wtim__fail(err, WTIM_ERR_SOIL,
+    return wtim__fail(err, WTIM_ERR_SOIL, "soil.n1",
                       "soil.n + soil.n1 = %g is invalid: the exponent at |s| = 1 must be in (0, 3]",
                       soil->n + soil->n1);
   if (!isnan(soil->n2)) { /* NaN: the skid branch uses n1 */
     CHECK(WTIM_ERR_SOIL, soil, n2, -3.0, 0, 3.0, 0, " (NaN: same as n1)");
     if (!(soil->n + soil->n2 > 0.0 && soil->n + soil->n2 <= 3.0))
-      return wtim__fail(err, WTIM_ERR_SOIL,
+      return wtim__fail(err, WTIM_ERR_SOIL, "soil.n2",
                         "soil.n + soil.n2 = %g is invalid: the exponent at s = -1 must be in "
                         "(0, 3]",
                         soil->n + soil->n2);
@@ -108,7 +110,7 @@ wtimStatus wtim_soil_check(const wtimSoil* soil, const wtimOptions* opt, wtimErr
       CHECK(WTIM_ERR_SOIL, soil, kphi, 0.0, 0, 1e12, 0, " N/m^(n+2)");
     }
     if (lam_slip && !(soil->kphi > 0.0))
-      return wtim__fail(err, WTIM_ERR_SOIL,
+      return wtim__fail(err, WTIM_ERR_SOIL, "soil.kphi",
                         "soil.kphi = %g is invalid: exit_angle=lambda_slip (eq. 31) divides by "
                         "kphi, which must be in (0, 1e12] N/m^(n+2)",
                         soil->kphi);
@@ -150,11 +152,11 @@ wtimStatus wtim_soil_check(const wtimSoil* soil, const wtimOptions* opt, wtimErr
 }
 
 wtimStatus wtim_wheel_check(const wtimWheel* wheel, wtimError* err) {
-  if (!wheel) return wtim__fail(err, WTIM_ERR_NULL, "wheel is NULL");
+  if (!wheel) return wtim__fail(err, WTIM_ERR_NULL, "", "wheel is NULL");
   CHECK(WTIM_ERR_WHEEL, wheel, r, 0.0, 1, 10.0, 0, " m");
   CHECK(WTIM_ERR_WHEEL, wheel, b, 0.0, 1, 10.0, 0, " m");
   if (!in_range(wheel->hg, 0.0, 0, wheel->r, 1))
-    return wtim__fail(err, WTIM_ERR_WHEEL,
+    return wtim__fail(err, WTIM_ERR_WHEEL, "wheel.hg",
                       "wheel.hg = %g is invalid: grouser height must be finite and in [0, r) = "
                       "[0, %g) m",
                       wheel->hg, wheel->r);
@@ -163,7 +165,7 @@ wtimStatus wtim_wheel_check(const wtimWheel* wheel, wtimError* err) {
 }
 
 wtimStatus wtim_options_check(const wtimOptions* options, wtimError* err) {
-  if (!options) return wtim__fail(err, WTIM_ERR_NULL, "options is NULL");
+  if (!options) return wtim__fail(err, WTIM_ERR_NULL, "", "options is NULL");
   CHECK(WTIM_ERR_OPTIONS, options, a0, 0.0, 0, 1.0, 0, "");
   CHECK(WTIM_ERR_OPTIONS, options, a1, -1.0, 0, 1.0, 0, "");
   CHECK(WTIM_ERR_OPTIONS, options, b0, -1.0, 0, 0.0, 0, " (theta_r = b0 theta_f lies behind the axle)");
@@ -172,51 +174,51 @@ wtimStatus wtim_options_check(const wtimOptions* options, wtimError* err) {
   CHECK(WTIM_ERR_OPTIONS, options, lam0, -10.0, 0, 10.0, 0, "");
   CHECK(WTIM_ERR_OPTIONS, options, lam1, -10.0, 0, 10.0, 0, "");
   if (options->exit_model < WTIM_EXIT_LINEAR || options->exit_model > WTIM_EXIT_LAMBDA_SLIP)
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.exit_model",
                       "options.exit_model = %d is invalid: must be 0 (linear), 1 (lambda) or 2 "
                       "(lambda_slip)",
                       options->exit_model);
   if (options->shear_mode != WTIM_SHEAR_ISOTROPIC && options->shear_mode != WTIM_SHEAR_ANISOTROPIC)
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.shear_mode",
                       "options.shear_mode = %d is invalid: must be 0 (isotropic) or 1 "
                       "(anisotropic)",
                       options->shear_mode);
   if (options->shear_law != WTIM_LAW_JANOSI && options->shear_law != WTIM_LAW_WONG)
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.shear_law",
                       "options.shear_law = %d is invalid: must be 0 (janosi) or 1 (wong)",
                       options->shear_law);
   if (options->pressure != WTIM_PRESSURE_BEKKER && options->pressure != WTIM_PRESSURE_REECE)
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.pressure",
                       "options.pressure = %d is invalid: must be 0 (bekker) or 1 (reece)",
                       options->pressure);
   if (options->side_walls != 0 && options->side_walls != 1)
-    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.side_walls = %d is invalid: must be 0 or 1",
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.side_walls", "options.side_walls = %d is invalid: must be 0 or 1",
                       options->side_walls);
   if (options->quadrature == WTIM_QUAD_GAUSS) {
     if (options->n_theta < 2 || options->n_theta > WTIM_MAX_QUAD)
-      return wtim__fail(err, WTIM_ERR_OPTIONS,
+      return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_theta",
                         "options.n_theta = %d is invalid: Gauss points per segment must be in "
                         "[2, %d]",
                         options->n_theta, WTIM_MAX_QUAD);
   } else if (options->quadrature == WTIM_QUAD_SIMPSON) {
     if (options->n_theta < 2 || options->n_theta > WTIM__SIMPSON_MAX || (options->n_theta & 1))
-      return wtim__fail(err, WTIM_ERR_OPTIONS,
+      return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_theta",
                         "options.n_theta = %d is invalid: Simpson intervals per segment must be "
                         "even and in [2, %d]",
                         options->n_theta, WTIM__SIMPSON_MAX);
   } else {
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.quadrature",
                       "options.quadrature = %d is invalid: must be 0 (gauss) or 1 (simpson)",
                       options->quadrature);
   }
   if (options->n_y < 1 || options->n_y > WTIM_MAX_QUAD)
-    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_y = %d is invalid: must be in [1, %d]",
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_y", "options.n_y = %d is invalid: must be in [1, %d]",
                       options->n_y, WTIM_MAX_QUAD);
   if (options->n_rs < 1 || options->n_rs > WTIM_MAX_QUAD)
-    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_rs = %d is invalid: must be in [1, %d]",
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.n_rs", "options.n_rs = %d is invalid: must be in [1, %d]",
                       options->n_rs, WTIM_MAX_QUAD);
   if (options->panels < 1 || options->panels > 256)
-    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.panels = %d is invalid: must be in [1, 256]",
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "options.panels", "options.panels = %d is invalid: must be in [1, 256]",
                       options->panels);
   CHECK(WTIM_ERR_OPTIONS, options, omega_reg, 0.0, 1, 10.0, 0, " rad/s");
   CHECK(WTIM_ERR_OPTIONS, options, v_eps, 0.0, 1, 1.0, 0, " m/s");
@@ -227,35 +229,35 @@ wtimStatus wtim_options_check(const wtimOptions* options, wtimError* err) {
 wtimStatus wtim_state_check(const wtimState* state, wtimError* err) {
   int i;
   double nn;
-  if (!state) return wtim__fail(err, WTIM_ERR_NULL, "state is NULL");
+  if (!state) return wtim__fail(err, WTIM_ERR_NULL, "", "state is NULL");
   CHECK(WTIM_ERR_STATE, state, sinkage, -1e3, 0, 1e3, 0, " m");
   for (i = 0; i < 3; i++) {
     if (!in_range(state->v[i], -1e3, 0, 1e3, 0))
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "state.v",
                         "state.v[%d] = %g is invalid: velocity must be finite and in [-1000, "
                         "1000] m/s",
                         i, state->v[i]);
     if (!in_range(state->w[i], -WTIM__MAX_SPIN, 0, WTIM__MAX_SPIN, 0))
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "state.w",
                         "state.w[%d] = %g is invalid: angular velocity must be finite and in "
                         "[%g, %g] rad/s",
                         i, state->w[i], -WTIM__MAX_SPIN, WTIM__MAX_SPIN);
     if (!wtim__finite(state->normal[i]))
-      return wtim__fail(err, WTIM_ERR_STATE, "state.normal[%d] = %g is invalid: must be finite", i,
+      return wtim__fail(err, WTIM_ERR_STATE, "state.normal", "state.normal[%d] = %g is invalid: must be finite", i,
                         state->normal[i]);
   }
   nn = sqrt(state->normal[0] * state->normal[0] + state->normal[1] * state->normal[1] +
             state->normal[2] * state->normal[2]);
   if (!(nn > 1e-12) || !wtim__finite(nn))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "state.normal",
                       "state.normal has length %g: must be a non-zero finite vector", nn);
   if (fabs(state->normal[0]) > 1e-6 * nn)
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "state.normal",
                       "state.normal[0] = %g is invalid: in Sigma2 the normal has no x2 component "
                       "(|N.x| <= 1e-6 |N|); use wtim_state_from_world for general frames",
                       state->normal[0]);
   if (!(state->normal[2] > 0.0))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "state.normal",
                       "state.normal[2] = %g is invalid: the ground normal must have N.z2 > 0 "
                       "(side slope |alpha| < 90 deg)",
                       state->normal[2]);

@@ -32,32 +32,32 @@ wtimStatus wtim_steady_state(const wtimSoil* soil, const wtimWheel* wheel, const
   wtimResult res;
   double lo, hi, flo, fhi, h;
   int it;
-  if (!out) return wtim__fail(err, WTIM_ERR_NULL, "out is NULL");
+  if (!out) return wtim__fail(err, WTIM_ERR_NULL, "", "out is NULL");
   memset(out, 0, sizeof(*out));
   if (!soil || !wheel || !opt)
-    return wtim__fail(err, WTIM_ERR_NULL, "soil, wheel and options must not be NULL");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "soil, wheel and options must not be NULL");
   if ((st = wtim_options_check(opt, err)) != WTIM_OK) return st;
   if ((st = wtim_soil_check(soil, opt, err)) != WTIM_OK) return st;
   if ((st = wtim_wheel_check(wheel, err)) != WTIM_OK) return st;
   if (!(load > 0.0) || !wtim__finite(load) || load > 1e8)
-    return wtim__fail(err, WTIM_ERR_STATE, "load = %g is invalid: must be finite and in (0, 1e8] N",
+    return wtim__fail(err, WTIM_ERR_STATE, "load", "load = %g is invalid: must be finite and in (0, 1e8] N",
                       load);
   /* at vx = 1 m/s a slip s > 0 spins the wheel at 1 / ((1 - s) r), which the state check
    * bounds by WTIM__MAX_SPIN: slips closer to 1 than 1 / (WTIM__MAX_SPIN r) have no valid
    * state (reported here as the slip's range, not as the state's angular velocity) */
   if (!(slip >= -1.0 && slip < 1.0) ||
       (slip > 0.0 && !((1.0 / (1.0 - slip)) / wheel->r <= WTIM__MAX_SPIN)))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "slip",
                       "slip = %.10g is invalid: must be in [-1, %.10g] for this wheel (at vx = "
                       "1 m/s the spin 1 / ((1 - s) r) with r = %g m must stay <= %g rad/s; s = 1 "
                       "has no forward speed)",
                       slip, 1.0 - 1.0 / (WTIM__MAX_SPIN * wheel->r), wheel->r, WTIM__MAX_SPIN);
   if (!(fabs(slip_angle) < 1.5))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "slip_angle",
                       "slip_angle = %g is invalid: must be finite and in (-1.5, 1.5) rad", slip_angle);
   /* the Fz tolerance: a solve to within more than 1 % of the load carries another load */
   if (!(tol > 0.0 && tol <= WTIM__MAX_REL_TOL * load))
-    return wtim__fail(err, WTIM_ERR_STATE,
+    return wtim__fail(err, WTIM_ERR_STATE, "tol",
                       "tol = %g N is invalid: must be finite and in (0, %g] N (the Fz tolerance, "
                       "at most %g x the load %g N)",
                       tol, WTIM__MAX_REL_TOL * load, WTIM__MAX_REL_TOL, load);
@@ -73,7 +73,7 @@ wtimStatus wtim_steady_state(const wtimSoil* soil, const wtimWheel* wheel, const
     lo = hi;
     flo = fhi;
     if (hi >= wheel->r) {
-      return wtim__fail(err, WTIM_ERR_NO_SOLUTION,
+      return wtim__fail(err, WTIM_ERR_NO_SOLUTION, "load",
                         "load = %g N exceeds what the wheel carries at the geometric sinkage "
                         "limit hf = r = %g m (Fz = %g N at s = %g, beta = %g rad)",
                         load, wheel->r, res.force[2], slip, slip_angle);

@@ -13,21 +13,21 @@ void wtim_soil_memory_default(wtimSoilMemory* m) {
 }
 
 wtimStatus wtim_soil_memory_check(const wtimSoilMemory* m, wtimError* err) {
-  if (!m) return wtim__fail(err, WTIM_ERR_NULL, "soil memory is NULL");
+  if (!m) return wtim__fail(err, WTIM_ERR_NULL, "", "soil memory is NULL");
   if (!(m->dig_rate >= 0.0 && m->dig_rate <= 1.0))
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "memory.dig_rate",
                       "memory.dig_rate = %g is invalid: must be finite and in [0, 1] m/m",
                       m->dig_rate);
   if (!(m->dig_slip0 >= 0.0 && m->dig_slip0 < 1.0))
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "memory.dig_slip0",
                       "memory.dig_slip0 = %g is invalid: must be finite and in [0, 1)",
                       m->dig_slip0);
   if (!(m->max_dig >= 0.0 && m->max_dig <= 100.0))
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "memory.max_dig",
                       "memory.max_dig = %g is invalid: must be finite and in [0, 100] m",
                       m->max_dig);
   if (!(m->spoil_length > 0.0 && m->spoil_length <= 100.0))
-    return wtim__fail(err, WTIM_ERR_OPTIONS,
+    return wtim__fail(err, WTIM_ERR_OPTIONS, "memory.spoil_length",
                       "memory.spoil_length = %g is invalid: must be finite and in (0, 100]",
                       m->spoil_length);
   return WTIM_OK;
@@ -133,12 +133,12 @@ wtimStatus wtim_grid_deform_parts(const wtimGrid* grid, double* h, double* pre, 
   double total = 0.0;
   int i;
   if (dug) *dug = 0.0;
-  if (!wtim__grid_ok(grid)) return wtim__fail(err, WTIM_ERR_STATE, "grid is NULL or malformed");
+  if (!wtim__grid_ok(grid)) return wtim__fail(err, WTIM_ERR_STATE, "grid", "grid is NULL or malformed");
   if (!h || !wheels || !pos || !axle || !v0 || !w0 || !res)
-    return wtim__fail(err, WTIM_ERR_NULL, "wtim_grid_deform: NULL argument");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "wtim_grid_deform: NULL argument");
   if ((st = wtim_soil_memory_check(mem, err)) != WTIM_OK) return st;
   if (!(dt > 0.0 && dt <= 1.0))
-    return wtim__fail(err, WTIM_ERR_STATE, "dt = %g is invalid: must be in (0, 1] s", dt);
+    return wtim__fail(err, WTIM_ERR_STATE, "dt", "dt = %g is invalid: must be in (0, 1] s", dt);
   for (i = 0; i < n; i++) {
     const wtimWheel* w = wheels + (wheel_idx ? wheel_idx[i] : i);
     const wtimResult* r = res + i;

@@ -19,21 +19,21 @@ wtimStatus wtim_state_from_axle(const double axle[3], const double N0[3], const 
   double a[3], N[3], x2[3], z2[3], na, nn, nx;
   int i;
   if (!axle || !N0 || !v0 || !w0 || !st || !R02)
-    return wtim__fail(err, WTIM_ERR_NULL, "wtim_state_from_axle: NULL argument");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "wtim_state_from_axle: NULL argument");
   for (i = 0; i < 3; i++)
     if (!wtim__finite(axle[i]) || !wtim__finite(N0[i]) || !wtim__finite(v0[i]) ||
         !wtim__finite(w0[i]))
-      return wtim__fail(err, WTIM_ERR_STATE,
+      return wtim__fail(err, WTIM_ERR_STATE, "",
                         "axle, N0, v0 and w0 must be finite (component %d: %g, %g, %g, %g)", i,
                         axle[i], N0[i], v0[i], w0[i]);
   if (!wtim__finite(dist))
-    return wtim__fail(err, WTIM_ERR_STATE, "dist = %g is invalid: must be finite", dist);
+    return wtim__fail(err, WTIM_ERR_STATE, "dist", "dist = %g is invalid: must be finite", dist);
   if (!(r > 0.0) || !wtim__finite(r))
-    return wtim__fail(err, WTIM_ERR_WHEEL, "r = %g is invalid: must be finite and > 0 m", r);
+    return wtim__fail(err, WTIM_ERR_WHEEL, "r", "r = %g is invalid: must be finite and > 0 m", r);
   na = sqrt(dot(axle, axle));
   nn = sqrt(dot(N0, N0));
   if (!(na > 1e-12) || !(nn > 1e-12))
-    return wtim__fail(err, WTIM_ERR_STATE, "axle (|a| = %g) and N0 (|N| = %g) must be non-zero",
+    return wtim__fail(err, WTIM_ERR_STATE, "", "axle (|a| = %g) and N0 (|N| = %g) must be non-zero",
                       na, nn);
   for (i = 0; i < 3; i++) {
     a[i] = axle[i] / na;
@@ -137,10 +137,10 @@ wtimStatus wtim_forces_world(int n, const wtimGrid* grid, const double* pre,
   wtimStatus first = WTIM_OK;
   int i;
   if (bad) *bad = -1;
-  if (n < 0) return wtim__fail(err, WTIM_ERR_STATE, "n = %d is invalid: must be >= 0", n);
+  if (n < 0) return wtim__fail(err, WTIM_ERR_STATE, "n", "n = %d is invalid: must be >= 0", n);
   if (n == 0) return WTIM_OK;
   if (!grid || !soils || !wheels || !opt || !pos || !axle || !v0 || !w0 || !force || !torque)
-    return wtim__fail(err, WTIM_ERR_NULL, "wtim_forces_world: NULL argument");
+    return wtim__fail(err, WTIM_ERR_NULL, "", "wtim_forces_world: NULL argument");
   for (i = 0; i < n; i++) {
     const wtimSoil* s = soils + (soil_idx ? soil_idx[i] : i);
     const wtimWheel* w = wheels + (wheel_idx ? wheel_idx[i] : i);
@@ -162,7 +162,7 @@ wtimStatus wtim_forces_world(int n, const wtimGrid* grid, const double* pre,
     } else if (first == WTIM_OK) {
       first = stt;
       if (bad) *bad = i;
-      if (err) memcpy(err->msg, e.msg, sizeof(err->msg));
+      if (err) *err = e;
     }
     mat_vec(R02, F2, force + 3 * i);
     mat_vec(R02, M2, torque + 3 * i);

@@ -22,6 +22,7 @@
  *     there, at the same place for a 20 times smaller step; above the bound it slides at
  *     (push - bound) / m; the forces keep the soil's laws (never pulling, shear within
  *     (c + p tan phi) A); bad input is refused.
+ *  9. every refusal names its field in wtimError.field ("soil.phi", "load"; "" for a NULL pointer).
  * Every failed check prints what failed; the exit code is the number of failures (capped).
  */
 #include "wtim.h"
@@ -753,7 +754,48 @@ static void test_skid_exponent(void) {
         e.msg);
 }
 
+/* 9. every refusal names its field in wtimError.field, for programs (the message is for people) */
+static void test_error_fields(void) {
+  wtimSoil s;
+  wtimWheel w;
+  wtimOptions o;
+  wtimState st;
+  wtimResult r;
+  wtimError e;
+  wtimSoilMemory m;
+  memset(&w, 0, sizeof w);
+  w.r = 0.09;
+  w.b = 0.11;
+  wtim_options_default(&o);
+  soil_fjs1(&s);
+  s.phi = 2.0;
+  CHECK(wtim_soil_check(&s, &o, &e) == WTIM_ERR_SOIL && strcmp(e.field, "soil.phi") == 0,
+        "soil.phi = 2: field '%s'", e.field);
+  soil_fjs1(&s);
+  w.hg = 0.2;
+  CHECK(wtim_wheel_check(&w, &e) == WTIM_ERR_WHEEL && strcmp(e.field, "wheel.hg") == 0,
+        "wheel.hg = 0.2 m on a 9 cm wheel: field '%s'", e.field);
+  w.hg = 0.0;
+  o.n_y = 0;
+  CHECK(wtim_options_check(&o, &e) == WTIM_ERR_OPTIONS && strcmp(e.field, "options.n_y") == 0,
+        "options.n_y = 0: field '%s'", e.field);
+  wtim_options_default(&o);
+  state_set(&st, 0.01, NAN, 0, 0, 0, 1, 0, 0);
+  CHECK(wtim_forces(&s, &w, &o, &st, &r, &e) == WTIM_ERR_STATE && strcmp(e.field, "state.v") == 0,
+        "state.v[0] = NaN: field '%s'", e.field);
+  CHECK(wtim_steady_state(&s, &w, &o, -1.0, 0.2, 0.0, 1e-3, &r, &e) == WTIM_ERR_STATE &&
+            strcmp(e.field, "load") == 0,
+        "load = -1 N: field '%s'", e.field);
+  wtim_soil_memory_default(&m);
+  m.dig_slip0 = 1.5;
+  CHECK(wtim_soil_memory_check(&m, &e) != WTIM_OK && strcmp(e.field, "memory.dig_slip0") == 0,
+        "memory.dig_slip0 = 1.5: field '%s'", e.field);
+  CHECK(wtim_forces(NULL, &w, &o, &st, &r, &e) == WTIM_ERR_NULL && e.field[0] == 0,
+        "a NULL soil: field '%s', expected \"\"", e.field);
+}
+
 int main(void) {
+  test_error_fields();
   test_defaults();
   test_liftoff();
   test_fz_monotone();
