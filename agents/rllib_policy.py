@@ -7,9 +7,10 @@ from the module's normalised [-1, 1] range to the env's action bounds (RLlib's
 ``normalize_actions``, its default) and clipped to them. ``agents.evaluate`` takes it as the policy
 spec ``rllib:<checkpoint folder>``, so RLlib models land in the same tables as SB3's.
 
-Observations are fed as they come: the configs in ``configs/rllib/`` use no observation filter
-(a checkpoint trained with an ``env_to_module`` connector that changes observations would need
-that connector here too, and is refused).
+Observations are fed as they come, as RLlib's default ``env_to_module`` connectors feed them
+(the configs in ``configs/rllib/`` add none). A checkpoint whose ``env_to_module`` pipeline has
+other pieces (an observation filter, frame stacking) is refused with their names: acting
+without them would not be the trained policy.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["RLlibPolicy", "module_path"]
+__all__ = ["DEFAULT_ENV_TO_MODULE", "RLlibPolicy", "extra_connectors", "module_path"]
 
 
 def module_path(checkpoint: str | Path) -> Path:
@@ -33,6 +34,26 @@ def module_path(checkpoint: str | Path) -> Path:
 
     return (Path(checkpoint) / COMPONENT_LEARNER_GROUP / COMPONENT_LEARNER / COMPONENT_RL_MODULE
             / DEFAULT_MODULE_ID)
+
+
+#: RLlib's default env-to-module pieces: they batch the raw observation, nothing else.
+DEFAULT_ENV_TO_MODULE = frozenset({"AddObservationsFromEpisodesToBatch",
+                                   "AddTimeDimToBatchAndZeroPad", "AddStatesFromEpisodesToBatch",
+                                   "BatchIndividualItems", "NumpyToTensor"})
+
+
+def extra_connectors(checkpoint: str | Path) -> list[str]:
+    """Class names of the checkpoint's env-to-module connector pieces beyond RLlib's defaults
+    (an observation filter, frame stacking); [] when it has none or saved no pipeline."""
+    from ray.rllib.connectors.connector_pipeline_v2 import ConnectorPipelineV2
+    from ray.rllib.core import COMPONENT_ENV_RUNNER, COMPONENT_ENV_TO_MODULE_CONNECTOR
+
+    path = Path(checkpoint) / COMPONENT_ENV_RUNNER / COMPONENT_ENV_TO_MODULE_CONNECTOR
+    if not path.is_dir():
+        return []
+    pipeline = ConnectorPipelineV2.from_checkpoint(str(path.resolve()))
+    return [type(c).__name__ for c in pipeline.connectors
+            if type(c).__name__ not in DEFAULT_ENV_TO_MODULE]
 
 
 class RLlibPolicy:
@@ -51,6 +72,11 @@ class RLlibPolicy:
         path = module_path(checkpoint)
         if not path.is_dir():
             raise FileNotFoundError(f"no RLlib checkpoint at {checkpoint} (expected {path})")
+        extra = extra_connectors(checkpoint)
+        if extra:
+            raise ValueError(f"{checkpoint}: its env_to_module connectors {extra} change the "
+                             "observations, and RLlibPolicy feeds them raw; evaluate it with "
+                             "RLlib's own env runners")
         module = RLModule.from_checkpoint(str(path.resolve()))
         return cls(module, action_space if action_space is not None else module.action_space)
 

@@ -168,3 +168,20 @@ def test_metrics_callback_follows_the_rollout_rules(info, expected):
     WtimMetricsCallback().on_episode_end(episode=_Episode(info), metrics_logger=logger,
                                          env_index=0)
     assert logger.logged == expected
+
+
+def test_a_checkpoint_with_an_observation_filter_is_refused(local_ray, tmp_path):
+    """RLlibPolicy feeds raw observations: a policy trained behind an observation filter
+    would act on the wrong inputs, so its checkpoint is refused, naming the filter."""
+    from ray.rllib.connectors.env_to_module import MeanStdFilter
+
+    env_id = "wtim_gym/SinkageEscape-v1"
+    cfg = build_config(env_id, tiny_config(env_id)).env_runners(
+        env_to_module_connector=lambda env, spaces=None, device=None: MeanStdFilter())
+    algo = cfg.build_algo()
+    try:
+        algo.save_to_path(str(tmp_path.resolve()))
+    finally:
+        algo.stop()
+    with pytest.raises(ValueError, match=r"env_to_module connectors \['MeanStdFilter'\]"):
+        RLlibPolicy.load(tmp_path)

@@ -8,7 +8,7 @@
 wtim_gym/SlopeTraversal-v1:
   env_config: {}                  # the env's keyword arguments (gymnasium.make), e.g. rover: husky
   total_timesteps: 500000
-  checkpoint_every: 10            # iterations; 0: only checkpoint_final
+  checkpoint_every: 50            # iterations (about 100k env steps); 0: only checkpoint_final
   env_runners:
     num_env_runners: 2            # one per core of this 2-core machine; more on a cluster
     num_envs_per_env_runner: 4    # 8 envs in all, as the SB3 config
