@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["build_config", "gym_id", "load_config", "main", "train"]
+__all__ = ["build_config", "check_config", "gym_id", "load_config", "main", "train"]
 
 #: The env's metrics in RLlib's results (agents.rllib_metrics.METRICS; this module imports
 #: without Ray).
@@ -57,21 +57,26 @@ def load_config(path: str | Path, env_id: str) -> dict[str, Any]:
     if not isinstance(data, dict) or env_id not in data:
         keys = ", ".join(map(str, data)) if isinstance(data, dict) else "none"
         raise ValueError(f"{path}: no section for env {env_id!r} (sections: {keys})")
-    hp = dict(data[env_id] or {})
+    return check_config(dict(data[env_id] or {}), f"{path}: {env_id}")
+
+
+def check_config(hp: dict[str, Any], where: str = "config") -> dict[str, Any]:
+    """``hp`` (a config section) if its keys and values are valid, else a ValueError naming
+    the key and what it accepts."""
     unknown = set(hp) - set(KEYS)
     if unknown:
-        raise ValueError(f"{path}: unknown key(s) {sorted(unknown)} for {env_id}: valid are "
+        raise ValueError(f"{where}: unknown key(s) {sorted(unknown)}: valid are "
                          f"{', '.join(KEYS)}")
     for key in ("env_config", *SECTIONS):
         if not isinstance(hp.get(key, {}), dict):
-            raise ValueError(f"{path}: {env_id}.{key} must be a mapping")
+            raise ValueError(f"{where}: {key} must be a mapping")
     steps = hp.get("total_timesteps", 1_000_000)
-    if not (isinstance(steps, (int, float)) and steps >= 1):
-        raise ValueError(f"{path}: {env_id}.total_timesteps = {steps!r} is invalid: must be >= 1")
+    if isinstance(steps, bool) or not (isinstance(steps, (int, float)) and steps >= 1):
+        raise ValueError(f"{where}: total_timesteps = {steps!r} is invalid: must be >= 1")
     every = hp.get("checkpoint_every", 10)
-    if not (isinstance(every, int) and every >= 0):
-        raise ValueError(f"{path}: {env_id}.checkpoint_every = {every!r} is invalid: must be an "
-                         "int >= 0 (0: only the final checkpoint)")
+    if isinstance(every, bool) or not (isinstance(every, int) and every >= 0):
+        raise ValueError(f"{where}: checkpoint_every = {every!r} is invalid: must be an int >= 0 "
+                         "(0: only the final checkpoint)")
     return hp
 
 
@@ -128,8 +133,10 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
 
     from agents.evaluate import git_commit
 
-    hp = load_config(config, env_id) if not isinstance(config, dict) else dict(config)
-    steps = int(total_timesteps or hp.get("total_timesteps", 1_000_000))
+    hp = (load_config(config, env_id) if not isinstance(config, dict)
+          else check_config(dict(config)))
+    steps = int(hp.get("total_timesteps", 1_000_000) if total_timesteps is None
+                else total_timesteps)
     if steps < 1:
         raise ValueError(f"total_timesteps = {steps} is invalid: must be >= 1")
     every = int(hp.get("checkpoint_every", 10))

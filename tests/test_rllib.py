@@ -131,6 +131,10 @@ def test_config_errors_name_the_key(tmp_path):
     bad.write_text("wtim_gym/SinkageEscape-v1:\n  total_timesteps: 0\n")
     with pytest.raises(ValueError, match="total_timesteps = 0 is invalid"):
         load_config(bad, "wtim_gym/SinkageEscape-v1")
+    with pytest.raises(ValueError, match="checkpoint_every = True is invalid"):
+        train("wtim_gym/SinkageEscape-v1", {"checkpoint_every": True}, tmp_path / "x")
+    with pytest.raises(ValueError, match="total_timesteps = 0 is invalid"):
+        train("wtim_gym/SinkageEscape-v1", {}, tmp_path / "y", total_timesteps=0)
 
 
 class _Episode:
