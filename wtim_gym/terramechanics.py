@@ -916,6 +916,8 @@ class HeightGrid:
         outside the grid are clamped to its border and flagged ``outside``."""
         xa = np.asarray(x, dtype=np.float64)
         ya = np.asarray(y, dtype=np.float64)
+        if xa.ndim == 1 and xa.shape == ya.shape:  # the common case, without the reshapes
+            return _wtim.grid_query(self.heights, self.x0, self.y0, self.dx, self.dy, xa, ya)
         shape = np.broadcast_shapes(xa.shape, ya.shape)
         xb = np.broadcast_to(xa, shape).reshape(-1)
         yb = np.broadcast_to(ya, shape).reshape(-1)
