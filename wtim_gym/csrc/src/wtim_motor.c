@@ -44,17 +44,33 @@ wtimStatus wtim_motor_check(const wtimMotor* m, wtimError* err) {
   return WTIM_OK;
 }
 
-/* Coulomb friction [N m] and viscous friction [N m] on the motor shaft at motor speed wm. */
-static double coulomb_at(const wtimMotor* m, double wm) {
-  return m->coulomb > 0.0 ? m->coulomb * fmax(-1.0, fmin(1.0, wm / m->omega_eps)) : 0.0;
+/* The motor's operating point at wheel speed w: what the law, the limits and the outputs all
+ * start from (one derivation, so the three halves of a step see the same numbers). */
+typedef struct {
+  double wm;        /* motor speed N w [rad/s] */
+  double emf;       /* back-EMF k_t wm [V] */
+  double lo, hi;    /* the current limit's voltage window emf -/+ R i_max [V] (inf stays inf) */
+  double coul;      /* Coulomb friction on the shaft, smoothed over omega_eps [N m] */
+  double visc;      /* viscous friction on the shaft [N m] */
+} OperatingPoint;
+
+static OperatingPoint operating_point(const wtimMotor* m, double w) {
+  OperatingPoint p;
+  const double IR = m->i_max * m->R;
+  p.wm = w * m->N;
+  p.emf = m->k_t * p.wm;
+  p.lo = p.emf - IR;
+  p.hi = p.emf + IR;
+  p.coul = m->coulomb > 0.0 ? m->coulomb * fmax(-1.0, fmin(1.0, p.wm / m->omega_eps)) : 0.0;
+  p.visc = m->viscous * p.wm;
+  return p;
 }
 
 void wtim_motor_law(const wtimMotor* m, const wtimMotorState* s, wtimMotorMode mode, double cmd,
                     double w, wtimMotorDemand* out) {
   const double kt = m->k_t, R = m->R, N = m->N, eta = m->eta;
-  const double wm = w * N, emf = kt * wm;
-  const double coul = coulomb_at(m, wm);
-  const double visc = m->viscous * wm;
+  const OperatingPoint p = operating_point(m, w);
+  const double wm = p.wm, emf = p.emf, coul = p.coul, visc = p.visc;
   double vreq, err = 0.0, dvdw;
   if (mode == WTIM_MOTOR_SPEED) {
     err = cmd - w;
@@ -92,11 +108,8 @@ void wtim_motor_demand(const wtimMotor* m, const wtimMotorState* s, wtimMotorMod
   wtim_motor_law(m, s, mode, cmd, w, out);
   if (m->inertia > 0.0) {
     const double kt = m->k_t, R = m->R, N = m->N, eta = m->eta;
-    const double wm = w * N, emf = kt * wm;
-    const double IR = m->i_max * R; /* inf stays inf */
-    const double lo = emf - IR, hi = emf + IR;
-    const double coul = coulomb_at(m, wm);
-    const double visc = m->viscous * wm;
+    const OperatingPoint p = operating_point(m, w);
+    const double wm = p.wm, emf = p.emf, lo = p.lo, hi = p.hi, coul = p.coul, visc = p.visc;
     const double tsu = kt * (out->v_request - emf) / R - coul - visc;
     const double gain = tsu * wm >= 0.0 ? N * eta : N / eta;
     /* a command beyond the limits: the implicit steps integrate the torque the motor can give
@@ -119,11 +132,8 @@ void wtim_motor_demand(const wtimMotor* m, const wtimMotorState* s, wtimMotorMod
 double wtim_motor_apply(const wtimMotor* m, wtimMotorState* s, wtimMotorMode mode, double w,
                         double dt, const wtimMotorDemand* d, double tau) {
   const double kt = m->k_t, R = m->R, N = m->N, eta = m->eta;
-  const double wm = w * N, emf = kt * wm;
-  const double IR = m->i_max * R; /* inf stays inf */
-  const double lo = emf - IR, hi = emf + IR;
-  const double coul = coulomb_at(m, wm);
-  const double visc = m->viscous * wm;
+  const OperatingPoint p = operating_point(m, w);
+  const double wm = p.wm, emf = p.emf, lo = p.lo, hi = p.hi, coul = p.coul, visc = p.visc;
   double v = d->v_request, vreq, i, ts;
   if (m->inertia > 0.0) v = emf + R * ((tau / d->gain + coul + visc) / kt);
   {
