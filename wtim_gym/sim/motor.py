@@ -83,6 +83,16 @@ from typing import Any
 import numpy as np
 
 from wtim_gym import _wtim_sim
+from wtim_gym.sim.readout import (
+    MOTOR_CURRENT,
+    MOTOR_FIELDS,
+    MOTOR_INTEGRATOR,
+    MOTOR_OMEGA,
+    MOTOR_POWER,
+    MOTOR_SATURATED,
+    MOTOR_TORQUE,
+    MOTOR_VOLTAGE,
+)
 from wtim_gym.validation import check_bool, check_real
 
 __all__ = [
@@ -386,8 +396,8 @@ class MotorBank:
         self._I_over = arr(self.I_max * (1.0 + 1e-12))
         # the model itself is libwtim's (wtim_motor.h), explicit here: no wheel inertia
         self._model = _wtim_sim.MotorModel(self.wtim_params())
-        # (n, 9) state and outputs: rows of libwtim's wtimMotorState (MOTOR_STATE_FIELDS)
-        self._state = np.zeros((n, len(_wtim_sim.MOTOR_STATE_FIELDS)))
+        # (n, 9) state and outputs: rows of libwtim's wtimMotorState (readout.MOTOR_FIELDS)
+        self._state = np.zeros((n, len(MOTOR_FIELDS)))
         self._no_load = np.zeros(n)
         self._extra: np.ndarray | float = 0.0     # dV_request/domega_w of the last command mode
         self._exact_torque = False
@@ -396,37 +406,37 @@ class MotorBank:
     @property
     def torque(self) -> np.ndarray:
         """Wheel torque [N m] of the last step, on the wheel about its axle."""
-        return self._state[:, 1]
+        return self._state[:, MOTOR_TORQUE]
 
     @property
     def current(self) -> np.ndarray:
         """Motor current [A] of the last step."""
-        return self._state[:, 2]
+        return self._state[:, MOTOR_CURRENT]
 
     @property
     def voltage(self) -> np.ndarray:
         """Terminal voltage [V] of the last step."""
-        return self._state[:, 3]
+        return self._state[:, MOTOR_VOLTAGE]
 
     @property
     def power(self) -> np.ndarray:
         """Electrical power V I [W] of the last step; negative: returned to the bus."""
-        return self._state[:, 4]
+        return self._state[:, MOTOR_POWER]
 
     @property
     def omega_motor(self) -> np.ndarray:
         """Motor shaft speed N omega_w [rad/s] of the last step."""
-        return self._state[:, 5]
+        return self._state[:, MOTOR_OMEGA]
 
     @property
     def saturated(self) -> np.ndarray:
         """Motors whose voltage or current limit bound in the last step (bool, a fresh array)."""
-        return self._state[:, 6] != 0.0
+        return self._state[:, MOTOR_SATURATED] != 0.0
 
     @property
     def integrator(self) -> np.ndarray:
         """PI integrators [V] (speed commands)."""
-        return self._state[:, 0]
+        return self._state[:, MOTOR_INTEGRATOR]
 
     def wtim_params(self, inertia: Sequence[float] | float = 0.0) -> list[dict[str, float]]:
         """The motors as libwtim's ``wtimMotor`` fields (``_wtim_sim.MOTOR_PARAM_FIELDS``).

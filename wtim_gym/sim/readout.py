@@ -16,16 +16,21 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from wtim_gym import _wtim_sim
+
 __all__ = ["MOTOR_FIELDS", "Snapshot", "WheelReadout", "motor_readout", "read_snapshot"]
 
-#: Columns of ``Coupler.motor_state`` (and :attr:`Snapshot.motor`): integrator [V], wheel
+#: Columns of ``Coupler.motor_state`` (and :attr:`Snapshot.motor`, ``MotorBank``'s state): the
+#: fields of libwtim's ``wtimMotorState``, as its binding names them: integrator [V], wheel
 #: torque [N m], current [A], voltage [V], power V·I [W], motor speed [rad/s], saturated (0/1),
 #: energy drawn [J], energy returned [J, <= 0].
-MOTOR_FIELDS = ("integrator", "torque", "current", "voltage", "power", "omega_motor",
-                "saturated", "energy_drawn", "energy_returned")
+MOTOR_FIELDS: tuple[str, ...] = _wtim_sim.MOTOR_STATE_FIELDS
 # their column indices, for the readers that index the array directly (the hot path)
 (MOTOR_INTEGRATOR, MOTOR_TORQUE, MOTOR_CURRENT, MOTOR_VOLTAGE, MOTOR_POWER, MOTOR_OMEGA,
- MOTOR_SATURATED, MOTOR_ENERGY_DRAWN, MOTOR_ENERGY_RETURNED) = range(len(MOTOR_FIELDS))
+ MOTOR_SATURATED, MOTOR_ENERGY_DRAWN, MOTOR_ENERGY_RETURNED) = (
+    MOTOR_FIELDS.index(name) for name in (
+        "integrator", "torque", "current", "voltage", "power", "omega_motor", "saturated",
+        "energy_drawn", "energy_returned"))
 
 
 @dataclass
