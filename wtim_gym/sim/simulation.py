@@ -84,7 +84,7 @@ from wtim_gym.terramechanics import (
 )
 from wtim_gym.validation import check_real
 
-__all__ = ["Simulation", "SimulationError", "WheelReadout"]
+__all__ = ["Simulation", "SimulationError", "WheelReadout", "make_coupler"]
 
 GRAVITY = 9.80665
 CONTROL_MODES = ("speed", "torque", "current")
@@ -98,6 +98,19 @@ MASS_REFRESH = 0.05
 # 4cb087a the slip controller escapes in 100 % of 24 episodes at dt = 1.25 to 6.25 ms (4.87-4.91
 # s) and 0 % at 10 ms; SlopeTraversal's goal is reached in 100 % at 2.5 and 5 ms, 33 % at 10 ms)
 SOIL_DT_LIMIT = 0.005
+
+
+def make_coupler(terrain: Terrain, wheels: Sequence[Wheel], options: ModelOptions,
+                 gravity: float) -> _wtim_sim.Coupler:
+    """The C coupler of ``wheels`` (in the rover's wheel order) on ``terrain``: its soils and
+    soil memory, the height grids and soil map it references in place (the ruts edit them, and
+    the coupler reads the edits), and the compaction grid when the memory keeps one.
+    ``gravity`` [m/s^2]."""
+    return _wtim_sim.Coupler(
+        pack_soils(terrain.soils), pack_wheels(wheels), pack_options(options),
+        terrain.memory.astuple(), terrain.heights, terrain.heights0, (terrain.x0, terrain.y0),
+        (terrain.dx, terrain.dy), terrain.soil_map, gravity=gravity,
+        preload=terrain.preload if terrain.memory.compaction else None)
 
 
 def check_gravity(gravity: float) -> None:
@@ -260,12 +273,7 @@ class Simulation:
         self.power = PowerMeter(len(self.cfg.driven_wheels), self.cfg.mass,
                                 self.cfg.avionics_power, self.gravity)
         self._mode = CONTROL_MODES.index(control)
-        self._coupler = _wtim_sim.Coupler(
-            pack_soils(self.terrain.soils), pack_wheels(self.wheels),
-            pack_options(self.options), self.terrain.memory.astuple(), self.terrain.heights,
-            self.terrain.heights0, (self.terrain.x0, self.terrain.y0),
-            (self.terrain.dx, self.terrain.dy), self.terrain.soil_map, gravity=self.gravity,
-            preload=self.terrain.preload if self.terrain.memory.compaction else None)
+        self._coupler = make_coupler(self.terrain, self.wheels, self.options, self.gravity)
         self._coupler.set_slip_sinkage(float(slip_sinkage_length))
         self._setup_belly()
         self._setup_damping(float(damping_ratio), start)

@@ -53,16 +53,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wtim_gym import _wtim_sim
 from wtim_gym.sim.bullet_client import connect, quiet_fds
+from wtim_gym.sim.simulation import make_coupler
 from wtim_gym.sim.terrain import SoilMemory, Terrain
 from wtim_gym.terramechanics import (
     ModelOptions,
     Soil,
     Wheel,
-    pack_options,
-    pack_soils,
-    pack_wheels,
     steady_state,
     wheel_forces,
 )
@@ -207,10 +204,7 @@ class SingleWheelRig:
         p.setJointMotorControl2(self.body, self.wheel_link, p.VELOCITY_CONTROL,
                                 targetVelocity=self.spin, force=motor_force, physicsClientId=cid)
         # the C coupler, as Simulation builds it
-        t = self.terrain
-        self._coupler = _wtim_sim.Coupler(
-            pack_soils(t.soils), pack_wheels(wheel), pack_options(self.options), t.memory.astuple(),
-            t.heights, t.heights0, (t.x0, t.y0), (t.dx, t.dy), t.soil_map, gravity=GRAVITY)
+        self._coupler = make_coupler(self.terrain, [wheel], self.options, GRAVITY)
         self._coupler.set_damping(*self._damping(float(damping_ratio), total_mass))
         self._readout = np.zeros((1, 16))
         self.time = 0.0
