@@ -20,19 +20,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static int g_fail = 0;
-static int g_checks = 0;
-
-#define CHECK(cond, ...)                                                         \
-  do {                                                                           \
-    ++g_checks;                                                                  \
-    if (!(cond)) {                                                               \
-      ++g_fail;                                                                  \
-      printf("FAIL %s:%d: ", __FILE__, __LINE__);                                \
-      printf(__VA_ARGS__);                                                       \
-      printf("\n");                                                              \
-    }                                                                            \
-  } while (0)
+#include "test_check.h"
 
 /* A 24 V brushed motor with a 50:1 gearbox on a 0.33 m Husky-class wheel (made up, realistic). */
 static wtimMotor motor(void) {

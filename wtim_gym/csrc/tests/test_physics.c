@@ -35,21 +35,7 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-static int g_fail = 0;
-static int g_checks = 0;
-
-#define CHECK(cond, ...)                                                         \
-  do {                                                                           \
-    ++g_checks;                                                                  \
-    if (!(cond)) {                                                               \
-      ++g_fail;                                                                  \
-      if (g_fail <= 60) {                                                        \
-        printf("FAIL %s:%d: ", __FILE__, __LINE__);                              \
-        printf(__VA_ARGS__);                                                     \
-        printf("\n");                                                            \
-      }                                                                          \
-    }                                                                            \
-  } while (0)
+#include "test_check.h"
 
 /* FJS-1 lunar regolith simulant (Table III; K = 0.025 m as in the reference case). */
 static void soil_fjs1(wtimSoil* s) {

@@ -27,18 +27,8 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-static int g_fail = 0;
-#define CHECK(cond, ...)                                                         \
-  do {                                                                           \
-    if (!(cond)) {                                                               \
-      ++g_fail;                                                                  \
-      if (g_fail <= 40) {                                                        \
-        printf("FAIL %s:%d: ", __FILE__, __LINE__);                              \
-        printf(__VA_ARGS__);                                                     \
-        printf("\n");                                                            \
-      }                                                                          \
-    }                                                                            \
-  } while (0)
+#define TEST_CHECK_PRINTS 40
+#include "test_check.h"
 
 /*---------------------------------------- random numbers -------------------------------------*/
 /* rng_t, rnext, runi, rint_, rlog: test_rng.h */
