@@ -150,7 +150,7 @@ static PyObject* motor_model_step(MotorModel* self, PyObject* args) {
   PyObject *co, *wo, *to, *so;
   Py_buffer cb, wb, tb, sb;
   const double *cmd, *w, *tex;
-  wtimMotorState* st;
+  wtimMotorState *st, *next;
   wtimError err;
   PyObject* ret = NULL;
   if (!PyArg_ParseTuple(args, "iOOdOO", &mode, &co, &wo, &dt, &to, &so)) return NULL;
@@ -162,18 +162,24 @@ static PyObject* motor_model_step(MotorModel* self, PyObject* args) {
   w = wb.buf;
   tex = tb.buf;
   st = sb.buf;
-  for (k = 0; k < self->n; k++) { /* check all first: a failing step leaves state unchanged */
-    wtimMotorState probe = st[k];
-    if (wtim_motor_step(self->motors + k, &probe, (wtimMotorMode)mode, cmd[k], w[k], dt, tex[k],
+  /* step copies of the states, and write them back only when every motor stepped: a refused
+   * step leaves the whole state unchanged */
+  next = PyMem_Malloc(sizeof(wtimMotorState) * (size_t)self->n);
+  if (!next) {
+    PyErr_NoMemory();
+    goto release_s;
+  }
+  memcpy(next, st, sizeof(wtimMotorState) * (size_t)self->n);
+  for (k = 0; k < self->n; k++)
+    if (wtim_motor_step(self->motors + k, next + k, (wtimMotorMode)mode, cmd[k], w[k], dt, tex[k],
                         NULL, &err) != WTIM_OK) {
       format_error(PyExc_ValueError, "motor %d: %s", k, err.msg);
-      goto release_s;
+      goto release_next;
     }
-  }
-  for (k = 0; k < self->n; k++)
-    wtim_motor_step(self->motors + k, st + k, (wtimMotorMode)mode, cmd[k], w[k], dt, tex[k], NULL,
-                    NULL);
+  memcpy(st, next, sizeof(wtimMotorState) * (size_t)self->n);
   ret = Py_NewRef(Py_None);
+release_next:
+  PyMem_Free(next);
 release_s:
   PyBuffer_Release(&sb);
 release_t:
