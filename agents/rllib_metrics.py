@@ -3,6 +3,8 @@
 At each episode's end it logs, from the last ``info``, into the env runner's metrics (means over
 its last 100 episodes; they appear under ``result["env_runners"]``):
 
+The metrics and their info keys are ``agents.rllib_train.METRICS``:
+
 * ``wtim_success``: 1 if the episode reached the goal (``info["is_success"]``), else 0;
 * ``wtim_distance_made_good`` [m]: ``info["distance_made_good"]``;
 * ``wtim_energy_per_metre`` [J/m]: ``info["episode_energy_per_metre"]`` of successful episodes
@@ -16,13 +18,11 @@ from typing import Any
 
 from ray.rllib.callbacks.callbacks import RLlibCallback
 
+from agents.rllib_train import METRICS
 from agents.rollout import MIN_DISTANCE
 
 __all__ = ["METRICS", "WtimMetricsCallback"]
 
-#: The metrics logged per episode, with the info key each comes from.
-METRICS = {"wtim_success": "is_success", "wtim_distance_made_good": "distance_made_good",
-           "wtim_energy_per_metre": "episode_energy_per_metre"}
 WINDOW = 100
 
 

@@ -41,9 +41,10 @@ from typing import Any
 
 __all__ = ["build_config", "check_config", "gym_id", "load_config", "main", "train"]
 
-#: The env's metrics in RLlib's results (agents.rllib_metrics.METRICS; this module imports
-#: without Ray).
-METRICS = ("wtim_success", "wtim_distance_made_good", "wtim_energy_per_metre")
+#: The env's metrics in RLlib's results (logged by agents.rllib_metrics.WtimMetricsCallback),
+#: with the info key each comes from. Here, so that this module imports without Ray.
+METRICS = {"wtim_success": "is_success", "wtim_distance_made_good": "distance_made_good",
+           "wtim_energy_per_metre": "episode_energy_per_metre"}
 #: Sections of a config that are PPOConfig methods, and the keys that are not.
 SECTIONS = ("env_runners", "training", "rl_module")
 KEYS = ("env_config", *SECTIONS, "total_timesteps", "checkpoint_every")

@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -71,20 +70,15 @@ def rllib_rates(env_id: str, steps: int, runners: int, iterations: int) -> tuple
 
 
 def sb3_rate(env_id: str, steps: int) -> float | None:
+    """SB3 PPO's training env steps/s as bench_training measures it (batched, 8 envs, a worker
+    per core); None without the ``rl`` extra."""
     try:
         import stable_baselines3  # noqa: F401
     except ImportError:
         return None
-    from agents.train import train
+    from benchmarks.bench_training import ppo_training
 
-    sb3_configs = {"wtim_gym/SinkageEscape-v1": "sinkage_escape_v1.yaml",
-                   "wtim_gym/SlopeTraversal-v1": "slope_traversal_v1.yaml",
-                   "wtim_gym/TractionControl-v1": "traction_control_v1.yaml"}
-    with tempfile.TemporaryDirectory() as out:
-        summary = train(env_id, ROOT / "configs" / "ppo" / sb3_configs[env_id], out, seed=0,
-                        total_timesteps=steps, vec_env="batched", n_workers=os.cpu_count() or 1,
-                        eval_freq=0, checkpoint_freq=0, progress_bar=False)
-    return float(summary["steps_per_s"])
+    return ppo_training(env_id, steps, "batched", 8, os.cpu_count() or 1)
 
 
 def main(argv: list[str] | None = None) -> None:
