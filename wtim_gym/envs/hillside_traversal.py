@@ -1,0 +1,264 @@
+"""HillsideTraversal-v0: reach a goal up and across a steep hillside with loose drifts, on the
+least energy per metre."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
+from wtim_gym.envs.config_checks import check_int, check_pair, check_real
+from wtim_gym.sim.terrain import Terrain
+
+__all__ = ["HillsideTraversalEnv", "HillsideLayout"]
+
+
+class HillsideLayout:
+    """One episode's hillside, drawn from the env's seed (world frame Σ0, metres, radians).
+
+    Attributes:
+        grade: the hillside's grade [rad], rising towards +x.
+        direct_grade: the grade along the straight start-to-goal line [rad].
+        start, goal: world (x, y) [m]; ``yaw`` the start heading [rad], at the goal.
+        drifts: (k, 5) drift ellipses (cx, cy, a, b, angle) of :meth:`Terrain.hillside`.
+    """
+
+    def __init__(self, grade: float, direct_grade: float, start: np.ndarray, goal: np.ndarray,
+                 drifts: np.ndarray) -> None:
+        self.grade, self.direct_grade = grade, direct_grade
+        self.start, self.goal, self.drifts = start, goal, drifts
+        d = goal - start
+        self.yaw = math.atan2(d[1], d[0])
+
+
+class HillsideTraversalEnv(RoverEnv):
+    r"""Energy-efficient traversal of a steep, patchy hillside
+    (``wtim_gym/HillsideTraversal-v0``).
+
+    **Scenario.** A plane of firm soil (``firm_soil``, default Wong's LETE sand: static Husky
+    sinkage 3 mm) rising towards +x at a grade drawn per episode from ``grade_range_deg``
+    (15–20°), too steep for the Husky to climb straight up the fall line (the core's steady
+    state: ≤ 17° on LETE; in the simulation the slip controller stalls at 15°). The goal lies
+    ``goal_distance`` m (horizontal) from the start, up and across the hill, on a bearing whose
+    grade along the straight line is drawn from ``direct_grade_range_deg`` (5–7°), to the left
+    or the right of the fall line at random. Elliptical **drifts of loose soil**
+    (``loose_soil``, default Wong's dry sand: static sinkage 25 mm, impassable uphill above
+    ≈ 9°, 3.9× the energy per metre of LETE at 6° in the simulation) lie across the hill:
+    ``n_drifts_on_line`` of them centred on the straight line (at a random fraction 0.3–0.7 of
+    its length), the rest (``n_drifts`` in total) anywhere at least 1.5 m from the start and
+    the goal. Semi-axes are drawn from ``drift_across_range`` (along y, the contour) and
+    ``drift_along_range`` (along x, the fall line). The straight line is passable; driving
+    around the drifts, or through them where they are narrow, is what saves energy. The layout
+    (:attr:`layout`) is a pure function of the reset seed.
+
+    **Success**: the base comes within ``goal_radius`` m of the goal (horizontal distance).
+    The score is the electrical energy per metre of the straight start-to-goal distance
+    (``info["energy_per_straight_metre"]``: episode energy / ``goal_distance``), so a longer
+    route pays off only if it saves energy.
+
+    **Failure modes** (terminated, with the ``fail`` penalty; ``info["failure"]``): tipping over
+    (``"tipped"``: the body's z axis beyond ``tip_angle`` from the vertical, or the physics
+    diverging); leaving the terrain (``"off_terrain"``); sliding back (``"slid_back"``: the
+    base more than ``slide_limit`` m below the highest it has been); stuck (``"stuck"``: the
+    base moved less than ``stuck_distance`` m horizontally over the last ``stuck_time`` s).
+
+    **Action**: the v1 tasks' twist drive (:data:`~wtim_gym.envs.base.TWIST_DRIVE`):
+    ``Box(-1, 1, (2,))``, forward u and turn t, each wheel's speed command
+    clip(u ∓ t/2, −1, 1) · ω_nom (left −, right +), under the slew-rate limit 2 per second.
+
+    **Observation**: :class:`~wtim_gym.envs.base.RoverEnv`'s (``obs_index()`` names the
+    slices): attitude, rates, body velocity, wheel speeds and currents, the previous action,
+    the goal in the body frame and the drive command; ``observation="terrain"`` adds the local
+    patch of :mod:`wtim_gym.envs.terrain_observation` (9 × 9 heights and sinkage indices every
+    0.5 m, centred 1 m ahead, in the heading frame; ``terrain_observation`` sets its size,
+    resolution and noise).
+
+    **Reward** (each term in ``info["reward_<term>"]``): ``progress`` =
+    ``w_progress ·`` decrease of the horizontal distance to the goal [m]; ``energy`` =
+    ``−w_energy ·`` propulsion energy this step / (m g · 1 m); ``success`` = ``+w_success``;
+    ``fail`` = ``−w_fail`` on a failure. An episode's return is thus w_progress × the
+    distance made good − w_energy × E/(m g) plus the success or fail term: at success, the
+    return ranks episodes by their energy.
+
+    **Truncation**: ``max_episode_steps = 900`` (90 s at the default 10 Hz) in the registration.
+
+    **Task config keys** (besides RoverEnv's; checked at ``gym.make``, else a ``ValueError``
+    naming the key): ``firm_soil`` (``"wong_lete_sand"``), ``loose_soil``
+    (``"wong_dry_sand"``): a :class:`~wtim_gym.terramechanics.Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file; ``grade_range_deg`` ([15, 20]) two reals
+    in [0, 40], the first <= the second; ``direct_grade_range_deg`` ([5, 7]) two reals in
+    [0, 40], the second below the first of ``grade_range_deg``; ``goal_distance`` (10.0 m), a
+    real in [2, 100], at most the terrain's width − 3 m; ``n_drifts`` (4) and
+    ``n_drifts_on_line`` (1) integers in [0, 50], on-line <= total; ``drift_across_range``
+    ([1.2, 2.0] m) and ``drift_along_range`` ([0.8, 1.6] m) two reals in (0, 20];
+    ``goal_radius`` (0.5 m) in (0, 10]; ``tip_angle`` (50°) in (0, 180]; ``slide_limit``
+    (1.0 m) in (0, 100]; ``stuck_time`` (10 s) in (0, 1000]; ``stuck_distance`` (0.1 m) in
+    [0, 100]; ``terrain_size`` ((12, 16) m) two reals in [2, 200] (x along the fall line, y
+    across), large enough for the start-to-goal line with 2 m to spare each side
+    (checked); ``terrain_spacing`` (0.1 m) in (0.005, 0.5]; ``memory`` SoilMemory fields;
+    ``reward``: ``w_progress``, ``w_energy``, ``w_success``, ``w_fail`` (1, 1, 10, 10).
+
+    **Version History**
+
+    * v0: the hillside with loose drifts (this task), added after SlopeTraversal's uniform
+      slope left no choice that saves energy (``docs/environments.md``).
+    """
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg.update(TWIST_DRIVE)
+        cfg.update({
+            "control_rate": 10.0,
+            "firm_soil": "wong_lete_sand",
+            "loose_soil": "wong_dry_sand",
+            "grade_range_deg": [15.0, 20.0],
+            "direct_grade_range_deg": [5.0, 7.0],
+            "goal_distance": 10.0,
+            "n_drifts": 4,
+            "n_drifts_on_line": 1,
+            "drift_across_range": [1.2, 2.0],
+            "drift_along_range": [0.8, 1.6],
+            "goal_radius": 0.5,
+            "tip_angle": 50.0,
+            "slide_limit": 1.0,
+            "stuck_time": 10.0,
+            "stuck_distance": 0.1,
+            "terrain_size": [12.0, 16.0],
+            "terrain_spacing": 0.1,
+            "memory": {"dig_rate": 2e-3, "dig_slip0": 0.2, "max_dig": 0.3, "spoil_length": 1.0,
+                       "compaction": False},
+            "reward": {"w_progress": 1.0, "w_energy": 1.0, "w_success": 10.0, "w_fail": 10.0},
+        })
+        return cfg
+
+    def _validate_config(self) -> None:
+        super()._validate_config()
+        c = self.config
+        self._resolve_soil("firm_soil")
+        self._resolve_soil("loose_soil")
+        from wtim_gym.envs.config_checks import check_terrain_size
+
+        sx, sy = check_terrain_size(c)
+        g_lo, _ = check_pair(c, "grade_range_deg", 0.0, 40.0, "deg")
+        check_pair(c, "direct_grade_range_deg", 0.0, g_lo, "deg", hi_open=True,
+                   why=" (below the hillside's grade, grade_range_deg[0])")
+        check_real(c, "goal_distance", 2.0, min(100.0, sy - 3.0), "m",
+                   why=f" (terrain_size[1] = {sy:g} m less 3 m)")
+        n = check_int(c, "n_drifts", 0, 50)
+        check_int(c, "n_drifts_on_line", 0, n)
+        check_pair(c, "drift_across_range", 0.0, 20.0, "m", lo_open=True)
+        check_pair(c, "drift_along_range", 0.0, 20.0, "m", lo_open=True)
+        check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
+        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
+        check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
+        check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
+        check_real(c, "stuck_distance", 0.0, 100.0, "m")
+        # the start-to-goal line's extent along x at the steepest direct line on the gentlest hill
+        d = c["goal_distance"]
+        dx = d * self._cos_bearing(math.radians(c["direct_grade_range_deg"][1]),
+                                   math.radians(g_lo))
+        if dx + 4.0 > sx:
+            raise ValueError(f"terrain_size[0] = {sx:g} m is invalid: the start-to-goal line "
+                             f"spans up to {dx:.3g} m along x, which needs {dx + 4.0:.3g} m "
+                             "(2 m each side)")
+        self._check_memory()
+
+    @staticmethod
+    def _cos_bearing(direct_grade: float, grade: float) -> float:
+        """cos of the bearing from the fall line at which a plane of ``grade`` rises at
+        ``direct_grade``."""
+        return math.tan(direct_grade) / math.tan(grade) if grade > 0.0 else 0.0
+
+    # ------------------------------------------------------------------ layout
+    def _draw_layout(self) -> HillsideLayout:
+        c, rng = self.config, self.np_random
+        grade = math.radians(rng.uniform(*c["grade_range_deg"]))
+        direct = math.radians(rng.uniform(*c["direct_grade_range_deg"]))
+        side = 1.0 if rng.uniform() < 0.5 else -1.0
+        cb = self._cos_bearing(direct, grade)
+        d = float(c["goal_distance"])
+        delta = np.array([d * cb, side * d * math.sqrt(max(0.0, 1.0 - cb * cb))])
+        start, goal = -0.5 * delta, 0.5 * delta
+        sx, sy = c["terrain_size"]
+        drifts = []
+        across, along = c["drift_across_range"], c["drift_along_range"]
+        for i in range(int(c["n_drifts"])):
+            b, a = rng.uniform(*across), rng.uniform(*along)
+            if i < int(c["n_drifts_on_line"]):
+                centre = start + rng.uniform(0.3, 0.7) * delta
+            else:
+                for _ in range(100):
+                    centre = np.array([rng.uniform(-0.5 * sx + 1.0, 0.5 * sx - 1.0),
+                                       rng.uniform(-0.5 * sy + 1.0, 0.5 * sy - 1.0)])
+                    if min(np.hypot(*(centre - start)), np.hypot(*(centre - goal))) > 1.5 + a:
+                        break
+            drifts.append((centre[0], centre[1], a, b, 0.0))
+        return HillsideLayout(grade, direct, start, goal, np.array(drifts).reshape(-1, 5))
+
+    def _make_terrain(self) -> Terrain:
+        from wtim_gym.sim.terrain import SoilMemory
+
+        c = self.config
+        self.layout = self._draw_layout()
+        firm, loose = self._randomised_soils([self._soils["firm_soil"], self._soils["loose_soil"]])
+        return Terrain.hillside(firm, loose, self.layout.grade, self.layout.drifts,
+                                c["terrain_size"], c["terrain_spacing"],
+                                memory=SoilMemory(**c["memory"]))
+
+    def _start_pose(self) -> tuple[float, float, float]:
+        lay = self.layout
+        return (float(lay.start[0]), float(lay.start[1]), lay.yaw)
+
+    def _goal(self) -> np.ndarray:
+        return self.layout.goal.copy()
+
+    # ------------------------------------------------------------------ episode
+    def _prepare_episode(self) -> None:
+        c = self.config
+        self._success = False
+        self.failure: str | None = None
+        self._tip_cos = math.cos(math.radians(c["tip_angle"]))
+        self.sim.step(int(round(0.5 / self.sim.dt)))
+        self.sim.reset_meters()
+        pos = self.sim.base_position()
+        self._best_height = pos[2]
+        self._window = max(1, int(round(c["stuck_time"] * c["control_rate"])))
+        self._track: list[tuple[float, float]] = [(pos[0], pos[1])]
+
+    def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
+        c, w, sim = self.config, self.config["reward"], self.sim
+        snap = sim.snapshot()
+        pos = snap.position
+        self._best_height = max(self._best_height, pos[2])
+        self._track.append((pos[0], pos[1]))
+        tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]
+        slid = pos[2] < self._best_height - c["slide_limit"]
+        stuck = False
+        if len(self._track) > self._window:
+            x0, y0 = self._track[-self._window - 1]
+            stuck = math.hypot(pos[0] - x0, pos[1] - y0) < c["stuck_distance"]
+        off = step["off_terrain"]
+        self._success = step["goal_dist"] <= c["goal_radius"] and not tipped and not off
+        failed = (tipped or off or slid or stuck) and not self._success
+        self.failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
+                        else "stuck") if failed else None
+        mg = self.rover_cfg.mass * sim.gravity
+        terms = {
+            "progress": w["w_progress"] * step["progress"],
+            "energy": -w["w_energy"] * step["energy"] / mg,
+            "success": w["w_success"] if self._success else 0.0,
+            "fail": -w["w_fail"] if failed else 0.0,
+        }
+        return terms, self._success or failed
+
+    def _info(self, terms: dict[str, float], terminated: bool,
+              energies: tuple[float, float] | None = None) -> dict[str, Any]:
+        info = super()._info(terms, terminated, energies)
+        lay = getattr(self, "layout", None)
+        info["grade"] = float(lay.grade) if lay is not None else 0.0
+        info["failure"] = getattr(self, "failure", None)
+        info["energy_per_straight_metre"] = info["energy"] / float(self.config["goal_distance"])
+        return info
