@@ -332,6 +332,107 @@ class SwitchbackPolicy(SlipControlPolicy):
         return super().act(obs, info)
 
 
+_TRAVEL_COSTS: dict[tuple[Any, ...], Any] = {}
+#: the env's off-terrain margin [m] (wtim_gym.envs.base.OFF_TERRAIN_MARGIN): the oracle's
+#: route keeps its clearance beyond it
+OFF_TERRAIN_MARGIN = 0.5
+#: the track speed at which the oracle prices the motors' copper losses, × the nominal speed
+ORACLE_SPEED = 0.3
+#: the oracle plans only moves whose steady slip is at most this: below the slip controller's
+#: target (0.3), above which it crawls at its minimum wheel speed
+ORACLE_MAX_SLIP = 0.25
+
+
+def _travel_cost_for(env: Any) -> Any:
+    """The :func:`wtim_gym.planning.travel_cost` table of ``env``'s present terrain soils and
+    rover, computed once per (soils, rover, gravity) in this process (about 1 s per soil)."""
+    from wtim_gym.planning import travel_cost
+
+    u = env.unwrapped
+    cfg = u.rover_cfg
+    m = cfg.motor
+    key = (u.sim.terrain.soils, cfg.name, float(u.sim.gravity))
+    if key not in _TRAVEL_COSTS:
+        if len(_TRAVEL_COSTS) >= 16:
+            _TRAVEL_COSTS.clear()
+        _TRAVEL_COSTS[key] = travel_cost(
+            list(u.sim.terrain.soils), cfg.wheels[0].to_wheel(), cfg.mass,
+            n_wheels=len(cfg.wheels), n_driven=len(cfg.driven_wheels),
+            efficiency=float(cfg.motor.efficiency), gravity=float(u.sim.gravity),
+            winding_loss=m.R / (m.k_t * m.gear_ratio * m.efficiency) ** 2,
+            speed=ORACLE_SPEED * float(cfg.nominal_speed), max_slip=ORACLE_MAX_SLIP)
+    return _TRAVEL_COSTS[key]
+
+
+class OraclePolicy(SlipControlPolicy):
+    r"""The oracle planner: the least-energy route on the true terrain, followed by the slip
+    controller (``heuristic:oracle``).
+
+    At its first action of an episode it plans with :func:`wtim_gym.planning.energy_route`
+    from the rover's position to the env's goal, on the cost map of the episode's true heights
+    and soil map priced by the core's steady state (:func:`wtim_gym.planning.travel_cost`,
+    side-slope forces included). Then at each step it steers the
+    :class:`SlipControlPolicy` at a point ``lookahead`` m ahead along the route (pure pursuit:
+    the route's point nearest the rover, not behind the last one, and the first point beyond
+    it at least ``lookahead`` m away; the goal itself at the end). It reads the true state
+    (``env.unwrapped.sim``): an oracle, the ceiling of what route choice can save, not a
+    controller for a real rover. ``cell`` [m] is the search's node spacing, ``clearance`` [m]
+    the distance it keeps from costlier soil (the rover's half-width, 0.29 m, plus its
+    crabbing on the side slope). Other keyword
+    arguments go to :class:`SlipControlPolicy`.
+    """
+
+    def __init__(self, env: Any, cell: float = 0.25, lookahead: float = 1.0,
+                 clearance: float = 0.6, turn_cost: float = 100.0, **kwargs: Any) -> None:
+        if not (lookahead > 0.0 and math.isfinite(lookahead)):
+            raise ValueError(f"lookahead = {lookahead!r} m must be finite and > 0")
+        self._env, self.cell, self.lookahead = env, float(cell), float(lookahead)
+        self.clearance, self.turn_cost = float(clearance), float(turn_cost)
+        super().__init__(env, **kwargs)
+
+    def reset(self) -> None:
+        super().reset()
+        self.route = None  # planned at the first action, after the env's reset
+        self._progress = 0
+
+    def plan(self) -> Any:
+        """Plan the episode's route from the rover's present position (a
+        :class:`wtim_gym.planning.Route`)."""
+        from wtim_gym.planning import energy_route
+
+        u = self._env.unwrapped
+        x, y, _ = u.sim.base_position()
+        yaw = float(u.sim.roll_pitch_yaw()[2])
+        self.route = energy_route(u.sim.terrain, (x, y), u.goal, _travel_cost_for(self._env),
+                                  cell=self.cell, clearance=self.clearance, heading=yaw,
+                                  margin=OFF_TERRAIN_MARGIN + self.clearance,
+                                  turn_cost=self.turn_cost)
+        self._progress = 0
+        return self.route
+
+    def target(self) -> np.ndarray:
+        """The pure-pursuit point (world x, y [m]) for the rover's present position."""
+        pts = self.route.points
+        x, y, _ = self._env.unwrapped.sim.base_position()
+        d = np.hypot(pts[:, 0] - x, pts[:, 1] - y)
+        ahead = slice(self._progress, min(len(pts), self._progress + 40))
+        self._progress += int(np.argmin(d[ahead]))
+        far = np.flatnonzero(d[self._progress:] >= self.lookahead)
+        return pts[self._progress + far[0]] if far.size else pts[-1]
+
+    def act(self, obs, info=None):
+        if self.route is None:
+            self.plan()
+        obs = np.array(obs, dtype=float)
+        if math.isfinite(self.route.energy):
+            tx, ty = self.target()
+            x, y, _ = self._env.unwrapped.sim.base_position()
+            r = self._env.unwrapped.sim.base_rotation()  # body -> world
+            dx, dy = tx - x, ty - y
+            obs[self.index["goal"]] = (r[0, 0] * dx + r[1, 0] * dy, r[0, 1] * dx + r[1, 1] * dy)
+        return super().act(obs, info)
+
+
 class PushRollPolicy(Policy):
     r"""Push-roll (inching) gait for escaping sinkage with a rover of wheel groups.
 
@@ -480,6 +581,8 @@ POLICIES: dict[str, Callable[..., Any]] = {
     "constant": ConstantPolicy,
     "random": _random_policy,
     "slip": SlipControlPolicy,
+    "straight": SlipControlPolicy,
+    "oracle": OraclePolicy,
     "pushroll": PushRollPolicy,
     "switchback": SwitchbackPolicy,
     "inch": InchingPolicy,

@@ -61,7 +61,9 @@ class HillsideTraversalEnv(RoverEnv):
     **Failure modes** (terminated, with the ``fail`` penalty; ``info["failure"]``): tipping over
     (``"tipped"``: the body's z axis beyond ``tip_angle`` from the vertical, or the physics
     diverging); leaving the terrain (``"off_terrain"``); sliding back (``"slid_back"``: the
-    base more than ``slide_limit`` m below the highest it has been); stuck (``"stuck"``: the
+    base travelled more than ``slide_limit`` m against its heading within the last
+    ``stuck_time`` s, pushed down the hill; a detour that descends is no failure); stuck
+    (``"stuck"``: the
     base moved less than ``stuck_distance`` m horizontally over the last ``stuck_time`` s).
 
     **Action**: the v1 tasks' twist drive (:data:`~wtim_gym.envs.base.TWIST_DRIVE`):
@@ -112,13 +114,13 @@ class HillsideTraversalEnv(RoverEnv):
         cfg.update(TWIST_DRIVE)
         cfg.update({
             "control_rate": 10.0,
-            "firm_soil": "wong_lete_sand",
-            "loose_soil": "wong_dry_sand",
-            "grade_range_deg": [15.0, 20.0],
-            "direct_grade_range_deg": [5.0, 7.0],
+            "firm_soil": "paper_table2_dry_sand",
+            "loose_soil": "wong_lete_sand",
+            "grade_range_deg": [15.0, 18.0],
+            "direct_grade_range_deg": [6.0, 8.0],
             "goal_distance": 10.0,
             "n_drifts": 4,
-            "n_drifts_on_line": 1,
+            "n_drifts_on_line": 2,
             "drift_across_range": [1.2, 2.0],
             "drift_along_range": [0.8, 1.6],
             "goal_radius": 0.5,
@@ -224,18 +226,20 @@ class HillsideTraversalEnv(RoverEnv):
         self.sim.step(int(round(0.5 / self.sim.dt)))
         self.sim.reset_meters()
         pos = self.sim.base_position()
-        self._best_height = pos[2]
         self._window = max(1, int(round(c["stuck_time"] * c["control_rate"])))
         self._track: list[tuple[float, float]] = [(pos[0], pos[1])]
+        self._backward: list[float] = []  # per step: travel against the heading [m], >= 0
 
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
         c, w, sim = self.config, self.config["reward"], self.sim
         snap = sim.snapshot()
-        pos = snap.position
-        self._best_height = max(self._best_height, pos[2])
+        pos, m = snap.position, snap.matrix
+        x0, y0 = self._track[-1]
+        # travel against the heading (the body x axis on the horizontal) this step
+        self._backward.append(max(0.0, -((pos[0] - x0) * m[0] + (pos[1] - y0) * m[3])))
         self._track.append((pos[0], pos[1]))
-        tipped = snap.matrix[8] < self._tip_cos or step["diverged"]  # R[2, 2]
-        slid = pos[2] < self._best_height - c["slide_limit"]
+        tipped = m[8] < self._tip_cos or step["diverged"]  # R[2, 2]
+        slid = sum(self._backward[-self._window:]) > c["slide_limit"]
         stuck = False
         if len(self._track) > self._window:
             x0, y0 = self._track[-self._window - 1]
