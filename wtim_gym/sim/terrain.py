@@ -126,6 +126,12 @@ class Terrain:
         iy = min(max(int(math.floor((y - self.y0) / self.dy + 0.5)), 0), self.ny - 1)
         return int(self.soil_map[iy, ix])
 
+    def soil_indices(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """:meth:`soil_index` at arrays of points (x, y) [m], as an int array of their shape."""
+        ix = np.clip(np.floor((np.asarray(x) - self.x0) / self.dx + 0.5), 0, self.nx - 1)
+        iy = np.clip(np.floor((np.asarray(y) - self.y0) / self.dy + 0.5), 0, self.ny - 1)
+        return self.soil_map[iy.astype(np.intp), ix.astype(np.intp)]
+
     def soil_at(self, x: float, y: float) -> Soil:
         return self.soils[self.soil_index(x, y)]
 
@@ -255,6 +261,34 @@ class Terrain:
         sd = h.std()
         h = h * (rms / sd) if sd > 0 else h * 0.0
         return cls(h, spacing, soil, memory=memory)
+
+    @classmethod
+    def hillside(cls, firm: Soil | str, loose: Soil | str, grade: float,
+                 drifts: Sequence[Sequence[float]] = (), size: Sequence[float] | float = 16.0,
+                 spacing: float = 0.1, memory: SoilMemory | None = None) -> Terrain:
+        """A plane rising at ``grade`` [rad] towards +x, of ``firm`` soil with elliptical drifts
+        of ``loose`` soil (soil index 1).
+
+        Each drift is ``(cx, cy, a, b, angle)``: centre (x, y) [m], semi-axes a, b [m] (> 0)
+        and the direction of ``a`` [rad from +x]. The surface stays the plane: a drift changes
+        the soil, not the height.
+        """
+        if not (math.isfinite(grade) and abs(grade) < math.radians(60)):
+            raise ValueError(f"grade = {grade!r} rad must be finite and in (-60, 60) deg")
+        X, Y = cls._grid(size, spacing)
+        smap = np.zeros(X.shape, dtype=np.int32)
+        for i, d in enumerate(drifts):
+            if len(d) != 5 or not all(math.isfinite(float(v)) for v in d):
+                raise ValueError(f"drifts[{i}] = {d!r} is invalid: must be 5 finite numbers "
+                                 "(cx, cy, a, b, angle)")
+            cx, cy, a, b, ang = map(float, d)
+            if not (a > 0.0 and b > 0.0):
+                raise ValueError(f"drifts[{i}]: semi-axes a = {a!r}, b = {b!r} must be > 0 m")
+            ca, sa = math.cos(ang), math.sin(ang)
+            u = (X - cx) * ca + (Y - cy) * sa
+            v = -(X - cx) * sa + (Y - cy) * ca
+            smap[(u / a) ** 2 + (v / b) ** 2 <= 1.0] = 1
+        return cls(math.tan(grade) * X, spacing, [firm, loose], smap, memory=memory)
 
     @classmethod
     def patches(cls, soils: Sequence[Soil | str], n_patches: int = 12, seed: int = 0,
