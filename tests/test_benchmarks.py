@@ -36,6 +36,13 @@ def test_bench_envs_runs(capsys):
     assert "SlopeTraversal-v0" in out and "bare" in out
 
 
+def test_bench_terrain_observation_runs(capsys):
+    mod = _load("bench_terrain_observation")
+    assert mod.main(["--steps", "20", "--repeats", "1"]) in (0, None)
+    out = capsys.readouterr().out
+    assert "terrain 9x9" in out and "patch fill" in out
+
+
 def test_bench_reference_names_the_missing_legacy_gym(monkeypatch):
     mod = _load("bench_reference")
     monkeypatch.setitem(sys.modules, "pybullet_envs", None)  # as where gym is not installed

@@ -35,6 +35,11 @@ from wtim_gym.envs.config_checks import (
     check_real,
     config_value,
 )
+from wtim_gym.envs.terrain_observation import (
+    TERRAIN_PATCH_DEFAULTS,
+    TerrainPatch,
+    check_terrain_patch,
+)
 from wtim_gym.sim.bullet_client import BulletConnection
 from wtim_gym.sim.readout import (
     MOTOR_CURRENT,
@@ -52,7 +57,7 @@ __all__ = ["TWIST_DRIVE", "RoverEnv", "merge_config", "load_env_config", "resolv
 
 _UNSET: Any = object()
 
-OBSERVATION_SETS = ("proprioceptive", "privileged")
+OBSERVATION_SETS = ("proprioceptive", "privileged", "terrain")
 # the episode ends when the base comes this close to the terrain's edge [m]: beyond the grid the
 # soil continues as the edge's surface, which is not the designed task
 OFF_TERRAIN_MARGIN = 0.5
@@ -168,7 +173,18 @@ class RoverEnv(gym.Env):
                                                   coupling rings (warned)
     gravity               9.80665                 real in (0, 100) [m/s²] (Mars 3.721, Moon
                                                   1.62)
-    observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil)
+    observation           ``"proprioceptive"``    or ``"privileged"`` (+ slip, sinkage, soil),
+                                                  or ``"terrain"`` (+ a local patch of heights
+                                                  and sinkage indices around the rover, in its
+                                                  heading frame:
+                                                  :mod:`wtim_gym.envs.terrain_observation`)
+    terrain_observation   9 cells, 0.5 m, 1 m     mapping: ``cells`` integer in [1, 41] (the
+                          ahead, no noise         patch is cells × cells points), ``spacing``
+                                                  real in [0.05, 5] m, ``ahead`` [−10, 10] m
+                                                  (the patch centre ahead of the base),
+                                                  ``height_noise`` [0, 10] m and
+                                                  ``sinkage_noise`` [0, 10] (Gaussian standard
+                                                  deviations); read with ``"terrain"`` only
     domain_randomization  False                   bool (True or False, numpy's too; not text,
                                                   0/1 or None): randomise the soils per episode
     dr_ranges             DEFAULT_DR_RANGES       mapping of soil parameters (c, phi, kc, kphi,
@@ -272,6 +288,7 @@ class RoverEnv(gym.Env):
             "render_height": 240,
             "start_offset": (0.0, 0.0, 0.0),
             "command_rate_limit": None,
+            "terrain_observation": dict(TERRAIN_PATCH_DEFAULTS),
         }
 
     def __init__(self, render_mode: str | None = None,
@@ -318,6 +335,11 @@ class RoverEnv(gym.Env):
         n_act = self.n_command + n_steer + n_slide
         self._slide_limit = slides.limit if slides is not None else 1.0
         self.action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self.terrain_patch: TerrainPatch | None = None
+        if self.config["observation"] == "terrain":
+            self.terrain_patch = TerrainPatch(
+                self.config["terrain_observation"], self.rover_cfg.wheels[0].to_wheel(),
+                self.rover_cfg.mass, len(self.rover_cfg.wheels), self.config["gravity"])
         self._obs_dim = self._observation_size()
         self._obs_slices = self.obs_index()
         idx = self._obs_slices
@@ -353,6 +375,7 @@ class RoverEnv(gym.Env):
         check_choice(c, "control", CONTROL_MODES)
         check_choice(c, "drive_interface", DRIVE_INTERFACES)
         check_choice(c, "observation", OBSERVATION_SETS)
+        check_terrain_patch(c)
         check_real(c, "control_rate", 1.0, 100.0, "Hz")
         check_real(c, "physics_dt", 1e-4, 0.02, "s", why=" (None: the rover's)")
         check_slip_sinkage_length(c["slip_sinkage_length"])
@@ -493,6 +516,8 @@ class RoverEnv(gym.Env):
         x, y, yaw = self._start_pose()
         dx, dy, dyaw = (float(v) for v in self.config["start_offset"])
         start = (x + dx, y + dy, yaw + dyaw)
+        if self.terrain_patch is not None:
+            self.terrain_patch.prepare(terrain)
         self.sim = Simulation(self.rover_cfg, terrain, options=self.options,
                               dt=self.config["physics_dt"], control=self.config["control"],
                               start=start, gui=self.render_mode == "human",
@@ -653,6 +678,8 @@ class RoverEnv(gym.Env):
             n += self.n_command
         if self.config["observation"] == "privileged":
             n += 2 * n_w + 6
+        if self.terrain_patch is not None:
+            n += 2 * self.terrain_patch.size
         return n
 
     def obs_index(self) -> dict[str, slice]:
@@ -663,8 +690,10 @@ class RoverEnv(gym.Env):
         slides (``mer_inch``) ``slide`` (their positions / stroke); with a
         ``command_rate_limit`` ``drive_command`` (the drive commands after the limit, in action
         units: one per driven wheel, or u and t of ``"twist"``); with ``"privileged"`` also
-        ``slip``, ``sinkage`` (/ r) and ``soil``; tasks may add keys (TractionControl:
-        ``target_speed``).
+        ``slip``, ``sinkage`` (/ r) and ``soil``; with ``"terrain"`` ``terrain_height`` [m]
+        and ``terrain_sinkage`` [-] (cells² entries each, row-major from back to front and
+        right to left: :mod:`wtim_gym.envs.terrain_observation`); tasks may add keys
+        (TractionControl: ``target_speed``).
         """
         nd, nw = self.n_drive, len(self.rover_cfg.wheels)
         na = self.n_command + self.n_steer + self.n_slide
@@ -676,6 +705,9 @@ class RoverEnv(gym.Env):
             sizes.append(("drive_command", self.n_command))
         if self.config["observation"] == "privileged":
             sizes += [("slip", nw), ("sinkage", nw), ("soil", 6)]
+        if self.terrain_patch is not None:
+            sizes += [("terrain_height", self.terrain_patch.size),
+                      ("terrain_sinkage", self.terrain_patch.size)]
         out, i = {}, 0
         for name, n in sizes:
             out[name] = slice(i, i + n)
@@ -708,6 +740,10 @@ class RoverEnv(gym.Env):
             obs[idx["sinkage"]] = snap.sinkage / self._wheel_radii
             obs[idx["soil"]] = (s.c / 1e3, s.phi, s.n, math.log10(max(s.kphi, 1.0)),
                                 math.copysign(math.log10(1.0 + abs(s.kc)), s.kc), s.K * 100.0)
+        if self.terrain_patch is not None:  # in the heading frame: yaw of R's first column
+            self.terrain_patch.fill(obs[idx["terrain_height"]], obs[idx["terrain_sinkage"]],
+                                    sim.terrain, pos[0], pos[1], math.atan2(m[3], m[0]),
+                                    self.np_random)
         self._extra_observation(obs)
         return obs
 
