@@ -21,33 +21,75 @@ FIRM, LOOSE = load_soil("wong_lete_sand"), load_soil("wong_dry_sand")
 @pytest.fixture(scope="module")
 def table():
     return travel_cost([FIRM, LOOSE], WHEEL, HUSKY.mass, max_grade=math.radians(20.0),
-                       n_grades=41)
+                       n_grades=11, n_headings=7)
 
 
 def test_level_cost_is_the_steady_state_work(table):
-    """At grade 0 the cost is 4 wheels' T / (r (1 - s)) / 0.8 at the slip that pulls >= 0."""
-    j = int(np.argmin(np.abs(table.grades)))
-    s = table.slip[0, j]
+    """On level ground (any heading) the cost is 4 wheels' T / (r (1 - s)) / 0.8 at the least
+    slip of the grid that pulls >= 0, without crab."""
+    s = table.slip[0, 0, 0]
     r = steady_state(FIRM, WHEEL, HUSKY.mass * 9.80665 / 4, float(s))
     assert r.drawbar_pull >= 0.0
     want = 4 * r.driving_torque / (WHEEL.radius * (1 - s)) / 0.8
-    assert table.cost[0, j] == pytest.approx(want, rel=1e-12)
+    np.testing.assert_allclose(table.cost[0, 0], want, rtol=1e-12)
+    np.testing.assert_array_equal(table.crab[:, 0], 0.0)
 
 
-def test_cost_rises_uphill_and_the_loose_soil_costs_more(table):
-    up = table.grades >= 0
+def test_fall_line_cost_rises_with_grade_and_the_loose_soil_costs_more(table):
+    up = table.cost[:, :, 0]  # straight up the fall line
     for k in range(2):
-        c = table.cost[k, up]
-        finite = np.isfinite(c)
-        assert np.all(np.diff(c[finite]) > 0)
+        finite = np.isfinite(up[k])
+        assert np.all(np.diff(up[k, finite]) > 0)
         assert not finite[-1]  # 20 deg: impassable for the Husky on both
-    both = up & np.isfinite(table.cost[1])
-    assert np.all(table.cost[1, both] > 2.0 * table.cost[0, both])
-    # interpolation: halfway between two grades, halfway between their costs
-    j = int(np.flatnonzero(up)[2])
-    mid = 0.5 * (table.grades[j] + table.grades[j + 1])
-    assert table.at(0, mid) == pytest.approx(0.5 * (table.cost[0, j] + table.cost[0, j + 1]))
-    assert table.at(0, math.radians(25.0)) == math.inf  # beyond the table
+    both = np.isfinite(up[1])
+    assert np.all(up[1, both] > 2.0 * up[0, both])
+
+
+def test_side_slope_needs_a_crab_that_grows_with_the_grade(table):
+    """Along the contour the rover crabs uphill to hold its track, more on a steeper hillside,
+    and from 6 deg pays more than on the level; straight down the fall line it needs no crab,
+    and the braking wheels do little work."""
+    j = int(np.argmin(np.abs(table.headings - math.pi / 2)))
+    for k in range(2):
+        crab = table.crab[k, :, j]
+        fin = np.isfinite(crab)
+        assert crab[0] == 0.0 and np.all(np.diff(crab[fin]) > 0)
+        steep = fin & (table.grades >= math.radians(6.0))  # (within 2 % of it below)
+        assert np.all(table.cost[k, steep, j] > table.cost[k, 0, j])
+        np.testing.assert_array_equal(table.crab[k, :, -1], 0.0)
+    i = int(np.argmin(np.abs(table.grades - math.radians(12.0))))
+    assert table.cost[0, i, -1] < 0.2 * table.cost[0, 0, -1]
+
+
+def test_interpolation(table):
+    i = 2
+    mid = 0.5 * (table.grades[i] + table.grades[i + 1])
+    assert table.at(0, mid, 0.0) == pytest.approx(0.5 * (table.cost[0, i, 0]
+                                                        + table.cost[0, i + 1, 0]))
+    assert table.at(0, table.grades[i], -table.headings[2]) == pytest.approx(
+        table.cost[0, i, 2])  # the heading's sign does not matter
+    assert table.at(0, math.radians(25.0), 0.0) == math.inf  # beyond the table
+
+
+def test_copper_losses_and_the_slip_limit():
+    base = travel_cost([FIRM], WHEEL, HUSKY.mass, max_grade=math.radians(16.0), n_grades=5,
+                       n_headings=3)
+    wl = 0.32 / (0.11 * 28.0 * 0.8) ** 2  # the Husky's motor: R / (k_t N eta)^2
+    hot = travel_cost([FIRM], WHEEL, HUSKY.mass, max_grade=math.radians(16.0), n_grades=5,
+                      n_headings=3, winding_loss=wl, speed=0.3)
+    fin = np.isfinite(base.cost)
+    assert np.all(hot.cost[fin] >= base.cost[fin])
+    assert hot.cost[0, -1, 0] > base.cost[0, -1, 0]  # uphill: the motors carry torque
+    # on the level at the same slip: + 4 wl T^2 / v exactly
+    s = hot.slip[0, 0, 0]
+    r = steady_state(FIRM, WHEEL, HUSKY.mass * 9.80665 / 4, float(s))
+    want = 4 * (r.driving_torque / (WHEEL.radius * (1 - s)) / 0.8
+                + wl * r.driving_torque ** 2 / 0.3)
+    assert hot.cost[0, 0, 0] == pytest.approx(want, rel=1e-12)
+    limited = travel_cost([FIRM], WHEEL, HUSKY.mass, max_grade=math.radians(16.0),
+                          n_grades=5, n_headings=3, max_slip=0.1)
+    assert np.nanmax(limited.slip) <= 0.1 + 1e-12
+    assert np.isfinite(limited.cost).sum() < fin.sum()
 
 
 def test_route_goes_around_a_loose_patch(table):
@@ -77,15 +119,35 @@ def test_uniform_ground_route_is_straight(table):
     assert route.energy == pytest.approx(straight, rel=0.03)
 
 
-def test_steep_slope_route_contours(table):
-    """Straight up an 18 deg plane is impassable in the cost model; the search finds a route
-    that climbs at a passable grade, longer than the straight line."""
-    terrain = Terrain.slope(FIRM, math.radians(18.0), size=(8.0, 14.0), spacing=0.1)
+def test_no_switchbacks_pay_with_side_slope_forces(table):
+    """On a 16 deg plane of LETE sand, the least-energy route to a goal straight up the hill is
+    the fall line: with the side-slope forces, a heading off the fall line climbs at less
+    grade but crabs, and costs more per metre climbed (16 deg: 4.1 kJ per metre of height up
+    the fall line, 4.9 kJ at 60 deg from it). On 18 deg no uphill heading is passable."""
+    terrain = Terrain.slope(FIRM, math.radians(16.0), size=(8.0, 10.0), spacing=0.1)
     start, goal = (-2.0, 0.0), (2.0, 0.0)
-    assert route_cost(terrain, np.array([start, goal]), table) == math.inf
+    straight = route_cost(terrain, np.array([start, goal]), table)
     route = energy_route(terrain, start, goal, table)
-    assert math.isfinite(route.energy)
-    assert route.length > 1.5 * 4.0
+    assert math.isfinite(straight)
+    assert route.energy == pytest.approx(straight, rel=0.05)
+    assert route.length == pytest.approx(4.0, rel=0.05)
+    steep = Terrain.slope(FIRM, math.radians(18.0), size=(8.0, 10.0), spacing=0.1)
+    assert energy_route(steep, start, goal, table).energy == math.inf
+
+
+def test_start_heading_and_turns_are_kept(table):
+    """A start heading away from the goal: the route's first move keeps within one lattice
+    turn (26.6 deg) of it, and it turns around gradually."""
+    terrain = Terrain.flat(FIRM, size=10.0, spacing=0.1)
+    start, goal = (0.0, 0.0), (3.0, 0.0)
+    route = energy_route(terrain, start, goal, table, heading=math.pi)
+    d = np.diff(route.points, axis=0)
+    first = math.atan2(d[0, 1], d[0, 0])
+    assert abs(math.remainder(first - math.pi, 2 * math.pi)) <= math.radians(26.6) + 1e-9
+    turns = np.abs(np.angle(np.exp(1j * np.diff(np.arctan2(d[:, 1], d[:, 0])))))
+    assert turns.max() <= math.radians(26.6) + 1e-6
+    free = energy_route(terrain, start, goal, table)
+    assert free.length < route.length
 
 
 def test_bad_input_names_the_parameter(table):
@@ -98,6 +160,10 @@ def test_bad_input_names_the_parameter(table):
         travel_cost([FIRM], WHEEL, -1.0)
     with pytest.raises(ValueError, match="n_driven"):
         travel_cost([FIRM], WHEEL, 50.0, n_wheels=4, n_driven=5)
+    with pytest.raises(ValueError, match="max_slip"):
+        travel_cost([FIRM], WHEEL, 50.0, max_slip=0.0)
+    with pytest.raises(ValueError, match="turn_cost"):
+        energy_route(terrain, (0.0, 0.0), (1.0, 0.0), table, turn_cost=-1.0)
 
 
 def test_hillside_terrain_and_vector_soil_lookup():
