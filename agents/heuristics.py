@@ -340,7 +340,7 @@ OFF_TERRAIN_MARGIN = 0.5
 ORACLE_SPEED = 0.3
 #: the oracle plans only moves whose steady slip is at most this: below the slip controller's
 #: target (0.3), above which it crawls at its minimum wheel speed
-ORACLE_MAX_SLIP = 0.25
+ORACLE_MAX_SLIP = 0.4
 
 
 def _travel_cost_for(env: Any) -> Any:

@@ -1,5 +1,5 @@
-"""HillsideTraversal-v0: reach a goal up and across a steep hillside with loose drifts, on the
-least energy per metre."""
+"""HillsideTraversal-v0: reach a goal up and across a steep hillside with slippery soil
+patches, on the least energy per metre."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
-from wtim_gym.envs.config_checks import check_int, check_pair, check_real
+from wtim_gym.envs.config_checks import check_int, check_pair, check_real, check_terrain_size
 from wtim_gym.sim.terrain import Terrain
 
 __all__ = ["HillsideTraversalEnv", "HillsideLayout"]
@@ -22,90 +22,103 @@ class HillsideLayout:
         grade: the hillside's grade [rad], rising towards +x.
         direct_grade: the grade along the straight start-to-goal line [rad].
         start, goal: world (x, y) [m]; ``yaw`` the start heading [rad], at the goal.
-        drifts: (k, 5) drift ellipses (cx, cy, a, b, angle) of :meth:`Terrain.hillside`.
+        patches: (k, 5) patch ellipses (cx, cy, a, b, angle) of :meth:`Terrain.hillside` [m,
+            m, m, m, rad].
     """
 
     def __init__(self, grade: float, direct_grade: float, start: np.ndarray, goal: np.ndarray,
-                 drifts: np.ndarray) -> None:
+                 patches: np.ndarray) -> None:
         self.grade, self.direct_grade = grade, direct_grade
-        self.start, self.goal, self.drifts = start, goal, drifts
+        self.start, self.goal, self.patches = start, goal, patches
         d = goal - start
         self.yaw = math.atan2(d[1], d[0])
 
 
 class HillsideTraversalEnv(RoverEnv):
-    r"""Energy-efficient traversal of a steep, patchy hillside
+    r"""Energy-efficient traversal of a steep hillside with patchy soil
     (``wtim_gym/HillsideTraversal-v0``).
 
-    **Scenario.** A plane of firm soil (``firm_soil``, default Wong's LETE sand: static Husky
-    sinkage 3 mm) rising towards +x at a grade drawn per episode from ``grade_range_deg``
-    (15–20°), too steep for the Husky to climb straight up the fall line (the core's steady
-    state: ≤ 17° on LETE; in the simulation the slip controller stalls at 15°). The goal lies
+    **Scenario.** A plane of ``ground_soil`` (default the paper's Table 2 dry sand: static Husky
+    sinkage 18 mm, good lateral grip) rising towards +x at a grade drawn per episode from
+    ``grade_range_deg`` (15–17°): steep enough that the Husky cannot climb straight up the fall
+    line (the slip controller crawls from 16° and stalls at 18°). The goal lies
     ``goal_distance`` m (horizontal) from the start, up and across the hill, on a bearing whose
-    grade along the straight line is drawn from ``direct_grade_range_deg`` (5–7°), to the left
-    or the right of the fall line at random. Elliptical **drifts of loose soil**
-    (``loose_soil``, default Wong's dry sand: static sinkage 25 mm, impassable uphill above
-    ≈ 9°, 3.9× the energy per metre of LETE at 6° in the simulation) lie across the hill:
-    ``n_drifts_on_line`` of them centred on the straight line (at a random fraction 0.3–0.7 of
-    its length), the rest (``n_drifts`` in total) anywhere at least 1.5 m from the start and
-    the goal. Semi-axes are drawn from ``drift_across_range`` (along y, the contour) and
-    ``drift_along_range`` (along x, the fall line). The straight line is passable; driving
-    around the drifts, or through them where they are narrow, is what saves energy. The layout
-    (:attr:`layout`) is a pure function of the reset seed.
+    grade along the straight line is drawn from ``direct_grade_range_deg`` (7–9°), to the left
+    or the right of the fall line at random; the rover starts facing it. Elliptical **patches
+    of** ``patch_soil`` (default Wong's LETE sand: stiff, static sinkage 3 mm, but its short
+    contact patch mobilises little lateral shear, so on the side slope the rover crabs 34–38°
+    downhill and slips, at 2–3× the energy per metre, and crawls) lie on the hill, aligned with
+    the straight line's bearing: ``n_patches_on_line`` of them centred on the straight line
+    (evenly spread along it, each at a random fraction, and up to 0.3 m to its side), the rest
+    (``n_patches`` in total) anywhere at least 1.5 m plus their half-length from the start and
+    the goal. Half-lengths (along the bearing) and half-widths are drawn from
+    ``patch_half_length_range`` and ``patch_half_width_range``. The layout (:attr:`layout`) is
+    a pure function of the reset seed.
+
+    Why these soils: on this hillside a side-slope track costs 12–29 % more than the fall line
+    at its grade, and no contouring or switchback saves energy (``wtim_gym.planning``'s model
+    and the simulation agree); loose dry-sand drifts on a 15° side slope make every controller
+    slide down. So the choice that saves energy is the route around the slippery patches:
+    ``heuristic:oracle`` (the least-energy route on the true soil and slope, then the slip
+    controller) against ``heuristic:straight`` (the slip controller steering at the goal);
+    ``docs/environments.md`` has their figures.
 
     **Success**: the base comes within ``goal_radius`` m of the goal (horizontal distance).
-    The score is the electrical energy per metre of the straight start-to-goal distance
-    (``info["energy_per_straight_metre"]``: episode energy / ``goal_distance``), so a longer
-    route pays off only if it saves energy.
+    The score is the electrical energy per metre of straight start-to-goal distance
+    (``info["energy_per_straight_metre"]``: the episode's energy / ``goal_distance``), so a
+    longer route pays off only if it saves energy.
 
     **Failure modes** (terminated, with the ``fail`` penalty; ``info["failure"]``): tipping over
     (``"tipped"``: the body's z axis beyond ``tip_angle`` from the vertical, or the physics
-    diverging); leaving the terrain (``"off_terrain"``); sliding back (``"slid_back"``: the
-    base travelled more than ``slide_limit`` m against its heading within the last
+    diverging); leaving the terrain (``"off_terrain"``: within 0.5 m of its edge); sliding back
+    (``"slid_back"``: more than ``slide_limit`` m of travel against the heading within the last
     ``stuck_time`` s, pushed down the hill; a detour that descends is no failure); stuck
-    (``"stuck"``: the
-    base moved less than ``stuck_distance`` m horizontally over the last ``stuck_time`` s).
+    (``"stuck"``: the base moved less than ``stuck_distance`` m horizontally over the last
+    ``stuck_time`` s).
 
     **Action**: the v1 tasks' twist drive (:data:`~wtim_gym.envs.base.TWIST_DRIVE`):
     ``Box(-1, 1, (2,))``, forward u and turn t, each wheel's speed command
     clip(u ∓ t/2, −1, 1) · ω_nom (left −, right +), under the slew-rate limit 2 per second.
 
     **Observation**: :class:`~wtim_gym.envs.base.RoverEnv`'s (``obs_index()`` names the
-    slices): attitude, rates, body velocity, wheel speeds and currents, the previous action,
-    the goal in the body frame and the drive command; ``observation="terrain"`` adds the local
-    patch of :mod:`wtim_gym.envs.terrain_observation` (9 × 9 heights and sinkage indices every
-    0.5 m, centred 1 m ahead, in the heading frame; ``terrain_observation`` sets its size,
-    resolution and noise).
+    slices): roll, pitch (2), body angular rate (3) and linear velocity (3), wheel speeds / ω_nom
+    (4), motor currents / I_max (4), the previous action (2), the goal in the body frame [m]
+    (2), the drive command (2): 22 entries. ``observation="terrain"`` adds the local patch of
+    :mod:`wtim_gym.envs.terrain_observation` (9 × 9 heights [m] and sinkage indices, every
+    0.5 m, centred 1 m ahead, in the heading frame: 162 entries; ``terrain_observation`` sets
+    its size, resolution and noise), through which a policy can see the patches.
 
     **Reward** (each term in ``info["reward_<term>"]``): ``progress`` =
     ``w_progress ·`` decrease of the horizontal distance to the goal [m]; ``energy`` =
     ``−w_energy ·`` propulsion energy this step / (m g · 1 m); ``success`` = ``+w_success``;
-    ``fail`` = ``−w_fail`` on a failure. An episode's return is thus w_progress × the
-    distance made good − w_energy × E/(m g) plus the success or fail term: at success, the
-    return ranks episodes by their energy.
+    ``fail`` = ``−w_fail`` on a failure. An episode's return is thus w_progress × the distance
+    made good − w_energy × E / (m g) plus the success or fail term: among successes, the return
+    ranks episodes by their energy.
 
-    **Truncation**: ``max_episode_steps = 900`` (90 s at the default 10 Hz) in the registration.
+    **Truncation**: ``max_episode_steps = 1800`` (180 s at the default 10 Hz) in the
+    registration.
 
     **Task config keys** (besides RoverEnv's; checked at ``gym.make``, else a ``ValueError``
-    naming the key): ``firm_soil`` (``"wong_lete_sand"``), ``loose_soil``
-    (``"wong_dry_sand"``): a :class:`~wtim_gym.terramechanics.Soil`, a name of
-    ``configs/soils`` or a path to a soil YAML file; ``grade_range_deg`` ([15, 20]) two reals
-    in [0, 40], the first <= the second; ``direct_grade_range_deg`` ([5, 7]) two reals in
-    [0, 40], the second below the first of ``grade_range_deg``; ``goal_distance`` (10.0 m), a
-    real in [2, 100], at most the terrain's width − 3 m; ``n_drifts`` (4) and
-    ``n_drifts_on_line`` (1) integers in [0, 50], on-line <= total; ``drift_across_range``
-    ([1.2, 2.0] m) and ``drift_along_range`` ([0.8, 1.6] m) two reals in (0, 20];
-    ``goal_radius`` (0.5 m) in (0, 10]; ``tip_angle`` (50°) in (0, 180]; ``slide_limit``
-    (1.0 m) in (0, 100]; ``stuck_time`` (10 s) in (0, 1000]; ``stuck_distance`` (0.1 m) in
-    [0, 100]; ``terrain_size`` ((12, 16) m) two reals in [2, 200] (x along the fall line, y
-    across), large enough for the start-to-goal line with 2 m to spare each side
-    (checked); ``terrain_spacing`` (0.1 m) in (0.005, 0.5]; ``memory`` SoilMemory fields;
-    ``reward``: ``w_progress``, ``w_energy``, ``w_success``, ``w_fail`` (1, 1, 10, 10).
+    naming the key): ``ground_soil`` (``"paper_table2_dry_sand"``), ``patch_soil``
+    (``"wong_lete_sand"``): a :class:`~wtim_gym.terramechanics.Soil`, a name of
+    ``configs/soils`` or a path to a soil YAML file; ``grade_range_deg`` ([15, 17]) two reals
+    in [0, 40], the first <= the second; ``direct_grade_range_deg`` ([7, 9]) two reals in
+    [0, 40), the second below the first of ``grade_range_deg``; ``goal_distance`` (10.0 m), a
+    real in [2, 100], at most the terrain's width − 3 m; ``n_patches`` (4) and
+    ``n_patches_on_line`` (1) integers in [0, 50], on-line <= total;
+    ``patch_half_length_range`` ([2.0, 3.0] m) and ``patch_half_width_range`` ([1.0, 1.5] m)
+    two reals in (0, 20]; ``goal_radius`` (0.5 m) in (0, 10]; ``tip_angle`` (50°) in
+    (0, 180]; ``slide_limit`` (1.0 m) in (0, 100]; ``stuck_time`` (10 s) in (0, 1000];
+    ``stuck_distance`` (0.1 m) in [0, 100]; ``terrain_size`` ((12, 16) m) two reals in
+    [2, 200] (x along the fall line, y across), long enough along x for the start-to-goal line
+    with 2 m to spare each side (checked); ``terrain_spacing`` (0.1 m) in (0.005, 0.5];
+    ``memory`` SoilMemory fields; ``reward``: ``w_progress``, ``w_energy``, ``w_success``,
+    ``w_fail`` (1, 1, 10, 10), reals in [−1e6, 1e6]. The control rate defaults to 10 Hz.
 
     **Version History**
 
-    * v0: the hillside with loose drifts (this task), added after SlopeTraversal's uniform
-      slope left no choice that saves energy (``docs/environments.md``).
+    * v0: this task, added because SlopeTraversal's uniform slope leaves no choice that saves
+      energy.
     """
 
     @classmethod
@@ -114,15 +127,15 @@ class HillsideTraversalEnv(RoverEnv):
         cfg.update(TWIST_DRIVE)
         cfg.update({
             "control_rate": 10.0,
-            "firm_soil": "paper_table2_dry_sand",
-            "loose_soil": "wong_lete_sand",
-            "grade_range_deg": [15.0, 18.0],
-            "direct_grade_range_deg": [6.0, 8.0],
+            "ground_soil": "paper_table2_dry_sand",
+            "patch_soil": "wong_lete_sand",
+            "grade_range_deg": [15.0, 17.0],
+            "direct_grade_range_deg": [7.0, 9.0],
             "goal_distance": 10.0,
-            "n_drifts": 4,
-            "n_drifts_on_line": 2,
-            "drift_across_range": [1.2, 2.0],
-            "drift_along_range": [0.8, 1.6],
+            "n_patches": 4,
+            "n_patches_on_line": 1,
+            "patch_half_length_range": [2.0, 3.0],
+            "patch_half_width_range": [1.0, 1.5],
             "goal_radius": 0.5,
             "tip_angle": 50.0,
             "slide_limit": 1.0,
@@ -139,20 +152,18 @@ class HillsideTraversalEnv(RoverEnv):
     def _validate_config(self) -> None:
         super()._validate_config()
         c = self.config
-        self._resolve_soil("firm_soil")
-        self._resolve_soil("loose_soil")
-        from wtim_gym.envs.config_checks import check_terrain_size
-
+        self._resolve_soil("ground_soil")
+        self._resolve_soil("patch_soil")
         sx, sy = check_terrain_size(c)
         g_lo, _ = check_pair(c, "grade_range_deg", 0.0, 40.0, "deg")
         check_pair(c, "direct_grade_range_deg", 0.0, g_lo, "deg", hi_open=True,
                    why=" (below the hillside's grade, grade_range_deg[0])")
         check_real(c, "goal_distance", 2.0, min(100.0, sy - 3.0), "m",
                    why=f" (terrain_size[1] = {sy:g} m less 3 m)")
-        n = check_int(c, "n_drifts", 0, 50)
-        check_int(c, "n_drifts_on_line", 0, n)
-        check_pair(c, "drift_across_range", 0.0, 20.0, "m", lo_open=True)
-        check_pair(c, "drift_along_range", 0.0, 20.0, "m", lo_open=True)
+        n = check_int(c, "n_patches", 0, 50)
+        check_int(c, "n_patches_on_line", 0, n)
+        check_pair(c, "patch_half_length_range", 0.0, 20.0, "m", lo_open=True)
+        check_pair(c, "patch_half_width_range", 0.0, 20.0, "m", lo_open=True)
         check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
         check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
         check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
@@ -185,28 +196,33 @@ class HillsideTraversalEnv(RoverEnv):
         delta = np.array([d * cb, side * d * math.sqrt(max(0.0, 1.0 - cb * cb))])
         start, goal = -0.5 * delta, 0.5 * delta
         sx, sy = c["terrain_size"]
-        drifts = []
-        across, along = c["drift_across_range"], c["drift_along_range"]
-        for i in range(int(c["n_drifts"])):
-            b, a = rng.uniform(*across), rng.uniform(*along)
-            if i < int(c["n_drifts_on_line"]):
-                centre = start + rng.uniform(0.3, 0.7) * delta
+        patches = []
+        bearing = math.atan2(delta[1], delta[0])
+        n_on = int(c["n_patches_on_line"])
+        for i in range(int(c["n_patches"])):
+            a = rng.uniform(*c["patch_half_length_range"])
+            b = rng.uniform(*c["patch_half_width_range"])
+            if i < n_on:
+                off = rng.uniform(-0.3, 0.3)
+                centre = (start + (i + rng.uniform(0.35, 0.65)) / n_on * delta
+                          + off * np.array([-math.sin(bearing), math.cos(bearing)]))
             else:
                 for _ in range(100):
                     centre = np.array([rng.uniform(-0.5 * sx + 1.0, 0.5 * sx - 1.0),
                                        rng.uniform(-0.5 * sy + 1.0, 0.5 * sy - 1.0)])
                     if min(np.hypot(*(centre - start)), np.hypot(*(centre - goal))) > 1.5 + a:
                         break
-            drifts.append((centre[0], centre[1], a, b, 0.0))
-        return HillsideLayout(grade, direct, start, goal, np.array(drifts).reshape(-1, 5))
+            patches.append((centre[0], centre[1], a, b, bearing))
+        return HillsideLayout(grade, direct, start, goal, np.array(patches).reshape(-1, 5))
 
     def _make_terrain(self) -> Terrain:
         from wtim_gym.sim.terrain import SoilMemory
 
         c = self.config
         self.layout = self._draw_layout()
-        firm, loose = self._randomised_soils([self._soils["firm_soil"], self._soils["loose_soil"]])
-        return Terrain.hillside(firm, loose, self.layout.grade, self.layout.drifts,
+        ground, patch = self._randomised_soils([self._soils["ground_soil"],
+                                                self._soils["patch_soil"]])
+        return Terrain.hillside(ground, patch, self.layout.grade, self.layout.patches,
                                 c["terrain_size"], c["terrain_spacing"],
                                 memory=SoilMemory(**c["memory"]))
 
