@@ -499,6 +499,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--pool", action="append", default=[],
                     help="with --merge: a pooled row for the labels starting with PREFIX "
                          "(LABEL=PREFIX names it)")
+    ap.add_argument("--plot-paths", action="store_true",
+                    help="also write paths.png: a top-down map of the first seed's terrain "
+                         "with each controller's path (agents.plot_paths)")
     ap.add_argument("--quiet", action="store_true")
     return run(ap, lambda args: _run(ap, args), argv)
 
@@ -536,6 +539,18 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         else:
             pol = make_policy(s, env, seed=args.seed)
         results[label] = evaluate_policy(env, pol, seeds, progress=not args.quiet)
+    if args.plot_paths:
+        from agents.plot_paths import plot_paths, record_path
+
+        paths = {}
+        for spec in args.policy:
+            label, s = parse_policy_spec(spec)
+            pol = (wrap_trained(SB3Policy.load(s, args.vecnormalize,
+                                               deterministic=not args.stochastic), s, env)
+                   if s.endswith(".zip") else make_policy(s, env, seed=args.seed))
+            paths[label] = record_path(env, pol, seeds[0])
+        p = plot_paths(paths, out / "paths.png", title=f"{args.env} (seed {seeds[0]})")
+        print(f"wrote {p}")
     env.close()
     meta = {"env_id": args.env, "env_kwargs": env_kwargs, "seeds": seeds,
             "git_commit": git_commit(),

@@ -254,7 +254,7 @@ def test_unknown_rover_and_soil_names_are_value_errors_listing_the_names():
     assert isinstance(info.value, ConfigNotFoundError | FileNotFoundError)
     with pytest.raises(ValueError, match="no soil named 'no_such_soil'"):
         _make("wtim_gym/TractionControl-v0", soils=["wong_lete_sand", "no_such_soil"])
-    with pytest.raises(ValueError, match="no env named 'no_such_env'; available: sinkage_escape"):
+    with pytest.raises(ValueError, match="no env named 'no_such_env'; available: .*sinkage_escape"):
         _make("wtim_gym/SinkageEscape-v0", config="no_such_env")
 
 

@@ -627,6 +627,12 @@ class RoverEnv(gym.Env):
                       "one and non-finite reward terms count 0", RuntimeWarning, stacklevel=4)
 
     @property
+    def start_position(self) -> np.ndarray:
+        """World (x, y) [m] of the base at the episode's start (after the task's settling), a
+        copy; the distance made good is measured from it."""
+        return self._start_xy.copy()
+
+    @property
     def wheel_speed_scale(self) -> float:
         """Wheel speed [rad/s] that a drive command of 1 asks for under ``control="speed"``
         (the rover's nominal wheel speed); the observation's wheel speeds are divided by it."""

@@ -72,7 +72,8 @@ class HillsideTraversalEnv(RoverEnv):
     (``"tipped"``: the body's z axis beyond ``tip_angle`` from the vertical, or the physics
     diverging); leaving the terrain (``"off_terrain"``: within 0.5 m of its edge); sliding back
     (``"slid_back"``: more than ``slide_limit`` m of travel against the heading within the last
-    ``stuck_time`` s, pushed down the hill; a detour that descends is no failure); stuck
+    ``stuck_time`` s, pushed down the hill or reversing; a detour that descends is no
+    failure); stuck
     (``"stuck"``: the base moved less than ``stuck_distance`` m horizontally over the last
     ``stuck_time`` s).
 
@@ -93,7 +94,9 @@ class HillsideTraversalEnv(RoverEnv):
     ``−w_energy ·`` propulsion energy this step / (m g · 1 m); ``success`` = ``+w_success``;
     ``fail`` = ``−w_fail`` on a failure. An episode's return is thus w_progress × the distance
     made good − w_energy × E / (m g) plus the success or fail term: among successes, the return
-    ranks episodes by their energy.
+    ranks episodes by their energy. ``w_progress`` is 3 (SlopeTraversal's 1): on this hill the
+    straight line costs 0.8–1.1 m g per metre, so at 1 a metre of progress would not pay for
+    its energy and PPO learned to creep (0 % success in 290k steps).
 
     **Truncation**: ``max_episode_steps = 1800`` (180 s at the default 10 Hz) in the
     registration.
@@ -113,7 +116,7 @@ class HillsideTraversalEnv(RoverEnv):
     [2, 200] (x along the fall line, y across), long enough along x for the start-to-goal line
     with 2 m to spare each side (checked); ``terrain_spacing`` (0.1 m) in (0.005, 0.5];
     ``memory`` SoilMemory fields; ``reward``: ``w_progress``, ``w_energy``, ``w_success``,
-    ``w_fail`` (1, 1, 10, 10), reals in [−1e6, 1e6]. The control rate defaults to 10 Hz.
+    ``w_fail`` (3, 1, 10, 10), reals in [−1e6, 1e6]. The control rate defaults to 10 Hz.
 
     **Version History**
 
@@ -145,7 +148,7 @@ class HillsideTraversalEnv(RoverEnv):
             "terrain_spacing": 0.1,
             "memory": {"dig_rate": 2e-3, "dig_slip0": 0.2, "max_dig": 0.3, "spoil_length": 1.0,
                        "compaction": False},
-            "reward": {"w_progress": 1.0, "w_energy": 1.0, "w_success": 10.0, "w_fail": 10.0},
+            "reward": {"w_progress": 3.0, "w_energy": 1.0, "w_success": 10.0, "w_fail": 10.0},
         })
         return cfg
 
