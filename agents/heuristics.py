@@ -15,11 +15,11 @@ Every controller is a policy object with ``reset()`` and ``act(obs, info) -> act
         if terminated or truncated:
             break
 
-The controllers read only the proprioceptive observation (body velocity, wheel speeds, goal in
-the body frame: the slices of ``env.unwrapped.obs_index()``) plus the rover's geometry and
-control mode taken from the environment when the policy is built (wheel radius, nominal wheel
-speed, which wheel is where). The ``info`` argument is accepted for interface compatibility and
-ignored, so a policy behaves the same on a real rover's sensor set.
+The controllers (but ``oracle``) read only the proprioceptive observation (body velocity, wheel
+speeds, goal in the body frame: the slices of ``env.unwrapped.obs_index()``) plus the rover's
+geometry and control mode taken from the environment when the policy is built (wheel radius,
+nominal wheel speed, which wheel is where). The ``info`` argument is accepted for interface
+compatibility and ignored, so a policy behaves the same on a real rover's sensor set.
 
 Policies (``make_policy`` names):
 
@@ -34,6 +34,11 @@ Policies (``make_policy`` names):
   middle and rear wheel groups (MER); on a 4-wheel rover the groups are front and rear.
 * ``switchback`` — :class:`SwitchbackPolicy`: the slip controller driving switchbacks up a
   slope (legs at ``angle`` to the goal bearing, sides changed every ``leg`` m).
+* ``straight`` — the slip controller steering straight at the goal (``slip``'s class), the
+  straight-line reference of HillsideTraversal.
+* ``oracle`` — :class:`OraclePolicy`: the least-energy route on the episode's true terrain
+  (:mod:`wtim_gym.planning`), followed by the slip controller; it reads the true state, so it
+  is a ceiling, not a controller for a real rover.
 * ``inch`` — :class:`InchingPolicy`: inching with an actuated wheelbase (``rover="mer_inch"``:
   the front wheels on slides); one group is braked as an anchor while the slides move the
   other, rolling, group.
@@ -590,9 +595,9 @@ POLICIES: dict[str, Callable[..., Any]] = {
 
 
 def make_policy(name: str, env: Any, **kwargs: Any) -> Any:
-    """A heuristic policy by name (``naive``, ``constant``, ``random``, ``slip``,
-    ``pushroll``, ``switchback``, ``inch``) for ``env`` (a Gymnasium env, wrapped or not);
-    kwargs go to its class."""
+    """A heuristic policy by name (``naive``, ``constant``, ``random``, ``slip``, ``straight``,
+    ``oracle``, ``pushroll``, ``switchback``, ``inch``) for ``env`` (a Gymnasium env, wrapped or
+    not); kwargs go to its class."""
     if name not in POLICIES:
         raise ValueError(f"unknown policy {name!r}; choose from {sorted(POLICIES)}")
     cls = POLICIES[name]

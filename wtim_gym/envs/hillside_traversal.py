@@ -51,7 +51,8 @@ class HillsideTraversalEnv(RoverEnv):
     the straight line's bearing: ``n_patches_on_line`` of them centred on the straight line
     (evenly spread along it, each at a random fraction, and up to 0.3 m to its side), the rest
     (``n_patches`` in total) anywhere at least 1.5 m plus their half-length from the start and
-    the goal. Half-lengths (along the bearing) and half-widths are drawn from
+    the goal and 1 m plus both half-lengths from each on-line patch (so a detour around it
+    stays open). Half-lengths (along the bearing) and half-widths are drawn from
     ``patch_half_length_range`` and ``patch_half_width_range``. The layout (:attr:`layout`) is
     a pure function of the reset seed.
 
@@ -209,11 +210,14 @@ class HillsideTraversalEnv(RoverEnv):
                 off = rng.uniform(-0.3, 0.3)
                 centre = (start + (i + rng.uniform(0.35, 0.65)) / n_on * delta
                           + off * np.array([-math.sin(bearing), math.cos(bearing)]))
-            else:
+            else:  # clear of the start, the goal and the on-line patches (a gap >= 1 m)
                 for _ in range(100):
                     centre = np.array([rng.uniform(-0.5 * sx + 1.0, 0.5 * sx - 1.0),
                                        rng.uniform(-0.5 * sy + 1.0, 0.5 * sy - 1.0)])
-                    if min(np.hypot(*(centre - start)), np.hypot(*(centre - goal))) > 1.5 + a:
+                    clear = min(np.hypot(*(centre - start)), np.hypot(*(centre - goal))) > 1.5 + a
+                    apart = all(np.hypot(centre[0] - q[0], centre[1] - q[1]) > a + q[2] + 1.0
+                                for q in patches[:n_on])
+                    if clear and apart:
                         break
             patches.append((centre[0], centre[1], a, b, bearing))
         return HillsideLayout(grade, direct, start, goal, np.array(patches).reshape(-1, 5))
