@@ -181,13 +181,29 @@ def training_config(model_path: str | Path) -> dict[str, Any] | None:
     return None
 
 
+#: env config keys that change what a policy sees or commands (its observation and action)
+INTERFACE_KEYS = ("observation", "terrain_observation", "drive_interface", "control",
+                  "command_rate_limit", "rover")
+
+
 def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
     """``policy`` as the environment's policy: a model trained with an ``env_wrapper`` (its
-    training config says so) is run through the matching policy of :mod:`agents.wrappers`."""
+    training config says so) is run through the matching policy of :mod:`agents.wrappers`. A
+    model trained with ``env_kwargs`` of :data:`INTERFACE_KEYS` (e.g. ``observation="terrain"``)
+    that ``env`` was not made with is refused, naming them (reward weights may differ)."""
     from agents.wrappers import wrap_policy, wrapper_spec
 
     cfg = training_config(model_path)
-    wrapper = ((cfg or {}).get("hyperparams") or {}).get("env_wrapper")
+    hp = (cfg or {}).get("hyperparams") or {}
+    trained_on = {k: v for k, v in (hp.get("env_kwargs") or {}).items() if k in INTERFACE_KEYS}
+    mismatch = {k: (v, env.unwrapped.config.get(k)) for k, v in trained_on.items()
+                if k in env.unwrapped.config and env.unwrapped.config[k] != v}
+    if mismatch:
+        want = ", ".join(f"{k}={v!r} (this env: {here!r})" for k, (v, here) in mismatch.items())
+        raise ValueError(f"{model_path} was trained with env_kwargs {trained_on}, which this env "
+                         f"lacks: {want}; make the env with them (agents.evaluate "
+                         f"--env-kwargs '{json.dumps(trained_on)}')")
+    wrapper = hp.get("env_wrapper")
     return wrap_policy(policy, env, wrapper_spec(wrapper) if wrapper is not None else None)
 
 

@@ -201,7 +201,7 @@ def test_pretrained_model_loads_and_acts(path):
     meta = json.loads(path.with_suffix(".json").read_text())
     assert path.with_name(path.stem + "_vecnormalize.pkl").is_file()
     assert SB3Policy.load(path).normalize_obs is not None
-    env = make_env(meta["env_id"], SHORT)
+    env = make_env(meta["env_id"], {**meta.get("env_kwargs", {}), **SHORT})
     pol = make_policy(str(path), env)  # the documented spec: wrapper from <stem>_config.json
     a = run_episode(env, pol, 1000, record=False)
     b = run_episode(env, pol, 1000, record=False)
@@ -353,7 +353,7 @@ def test_pretrained_model_reproduces_its_recorded_episodes(path):
     from agents.evaluate import make_env, make_policy, run_episode
 
     meta = json.loads(path.with_suffix(".json").read_text())
-    env = make_env(meta["env_id"], {})
+    env = make_env(meta["env_id"], meta.get("env_kwargs", {}))
     pol = make_policy(str(path), env)
     try:
         recs = meta["evaluation_100"]["first_episodes"][:5]
@@ -362,5 +362,30 @@ def test_pretrained_model_reproduces_its_recorded_episodes(path):
         mean_got = float(np.mean([g["return"] for g in got]))
         mean_rec = float(np.mean([r["return"] for r in recs]))
         assert mean_got == pytest.approx(mean_rec, rel=0.05, abs=0.5), (got, recs)
+    finally:
+        env.close()
+
+
+def test_a_model_trained_on_another_observation_is_refused_naming_it(tmp_path):
+    """A model whose training config has env_kwargs observation="terrain" is refused on an env
+    made without it (SB3 would only report a shape); reward weights may differ."""
+    pytest.importorskip("stable_baselines3")
+    import shutil
+
+    from agents.evaluate import SB3Policy, make_env, wrap_trained
+
+    model = tmp_path / "final_model.zip"
+    shutil.copy(ROOT / "agents" / "pretrained" / "ppo_slope_traversal_v1.zip", model)
+    cfg = {"hyperparams": {"env_kwargs": {"observation": "terrain",
+                                          "reward": {"w_energy": 4.0}}}}
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    env = make_env("wtim_gym/SlopeTraversal-v1", {})
+    try:
+        with pytest.raises(ValueError, match=r"observation='terrain' \(this env: "
+                                             r"'proprioceptive'\).*--env-kwargs"):
+            wrap_trained(SB3Policy.load(model), model, env)
+        cfg["hyperparams"]["env_kwargs"].pop("observation")
+        (tmp_path / "config.json").write_text(json.dumps(cfg))
+        wrap_trained(SB3Policy.load(model), model, env)  # the reward alone: accepted
     finally:
         env.close()
