@@ -48,9 +48,11 @@ def record_path(env: Any, policy: Any, seed: int) -> dict[str, Any]:
 def plot_paths(paths: Mapping[str, Mapping[str, Any]], path: Path,
                title: str | None = None) -> Path:
     """Draw :func:`record_path` results of one seed (one terrain) into ``path`` (PNG)."""
-    from agents.evaluate import _plt
+    import matplotlib
 
-    plt = _plt()
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     first = next(iter(paths.values()))
     terrain = first["terrain"]
     xmin, xmax, ymin, ymax = terrain.extent

@@ -147,3 +147,22 @@ def test_ladder_straight_succeeds_at_a_higher_energy_than_the_oracle(ladder):
     straight, oracle = ladder["straight"], ladder["oracle"]
     assert straight["success"] and oracle["success"]
     assert oracle["energy_per_metre"] < 0.85 * straight["energy_per_metre"]
+
+
+def test_plot_paths_draws_each_track(tmp_path):
+    """agents.plot_paths: the recorded track starts at the env's start and has one point per
+    step after it; the oracle's planned route ends at the goal; the map is written."""
+    from agents.plot_paths import plot_paths, record_path
+
+    env = gym.make(ENV_ID, max_episode_steps=30)
+    paths = {name: record_path(env, make_policy(name, env), LADDER_SEED)
+             for name in ("straight", "oracle")}
+    env.close()
+    for rec in paths.values():
+        assert rec["xy"].shape == (31, 2)
+        np.testing.assert_allclose(rec["xy"][0], rec["start"])
+        assert np.hypot(*(rec["xy"][-1] - rec["xy"][0])) > 0.3  # it drove
+    assert paths["straight"]["route"] is None
+    np.testing.assert_allclose(paths["oracle"]["route"][-1], paths["oracle"]["goal"])
+    out = plot_paths(paths, tmp_path / "paths.png", title="test")
+    assert out.is_file() and out.stat().st_size > 10_000
