@@ -3,14 +3,14 @@
 Run:  python benchmarks/bench_terrain_observation.py [--quick] [--steps 2000] [--repeats 3]
 
 For each env id (default SlopeTraversal-v1 and SinkageEscape-v1), one process, uniformly random
-actions, episodes to their end with their resets counted (what a training run sees): env steps
-per second with the default ``"proprioceptive"`` observation and with ``"terrain"`` (9 × 9
-heights and sinkage indices), interleaved repeat by repeat so that both see the same machine
-load, and the best of ``--repeats`` of each. ``cost`` = terrain time per step / proprioceptive
-time per step − 1. A second row set uses a 21 × 21 patch (``cells=21``) to show how the cost
-grows with the patch. ``patch fill`` times the patch's own code alone (the whole-step
-differences are within the machine's noise of a few per cent). Timing only: nothing is
-asserted.
+actions, episodes to their end with their resets counted (what a training run sees;
+``bench_training.env_alone``): env steps per second with the default ``"proprioceptive"``
+observation and with ``"terrain"`` (9 × 9 heights and sinkage indices), interleaved repeat by
+repeat so that both see the same machine load, and the best of ``--repeats`` of each.
+``cost`` = terrain time per step / proprioceptive time per step − 1. A second row set uses a
+21 × 21 patch (``cells=21``) to show how the cost grows with the patch. ``patch fill`` times
+the patch's own code alone (the whole-step differences are within the machine's noise of a few
+per cent). Timing only: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -18,33 +18,20 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import wtim_gym
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.bench_training import env_alone  # noqa: E402  (the repo root, above)
+
 ENV_IDS = ("wtim_gym/SlopeTraversal-v1", "wtim_gym/SinkageEscape-v1")
-
-
-def steps_per_second(env_id: str, steps: int, seed: int, **kwargs) -> float:
-    """Env steps/s over ``steps`` random-action steps, resets included."""
-    env = gym.make(env_id, **kwargs)
-    rng = np.random.default_rng(seed)
-    acts = rng.uniform(-1.0, 1.0, (steps, *env.action_space.shape)).astype(np.float32)
-    t0 = time.perf_counter()
-    env.reset(seed=seed)
-    episode = 0
-    for a in acts:
-        _, _, term, trunc, _ = env.step(a)
-        if term or trunc:
-            episode += 1
-            env.reset(seed=seed + episode)
-    elapsed = time.perf_counter() - t0
-    env.close()
-    return steps / elapsed
 
 
 def patch_fill_seconds(env_id: str, n: int = 5000) -> float:
@@ -87,8 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         best = {name: 0.0 for name, _ in variants}
         for _ in range(args.repeats):
             for name, kw in variants:
-                best[name] = max(best[name], steps_per_second(env_id, args.steps, args.seed,
-                                                              **kw))
+                best[name] = max(best[name], env_alone(env_id, args.steps, args.seed, **kw))
         base = best["proprioceptive"]
         for name, _ in variants:
             cost = base / best[name] - 1.0

@@ -28,6 +28,7 @@ import os
 import tempfile
 import time
 import warnings
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -44,9 +45,10 @@ CONFIGS = {
 }
 
 
-def env_alone(env_id: str, steps: int, seed: int = 0) -> float:
-    """Env steps/s of one env under random actions, resets included."""
-    env = gym.make(env_id)
+def env_alone(env_id: str, steps: int, seed: int = 0, **make_kwargs: Any) -> float:
+    """Env steps/s of one env (``gym.make(env_id, **make_kwargs)``) under random actions,
+    resets included."""
+    env = gym.make(env_id, **make_kwargs)
     rng = np.random.default_rng(seed)
     t0 = time.perf_counter()
     env.reset(seed=seed)
