@@ -53,7 +53,8 @@ from wtim_gym.terramechanics import ModelOptions, Soil
 from wtim_gym.validation import check_real as check_value
 from wtim_gym.validation import invalid
 
-__all__ = ["TWIST_DRIVE", "RoverEnv", "merge_config", "load_env_config", "resolve_soil"]
+__all__ = ["TWIST_DRIVE", "RoverEnv", "goal_outcome", "merge_config", "load_env_config",
+           "resolve_soil"]
 
 _UNSET: Any = object()
 
@@ -130,6 +131,31 @@ def resolve_soil(value: Any, key: str) -> Soil:
         raise ConfigNotFoundError(f"{key}: {e}") from None
     except ValueError as e:
         raise ValueError(f"{key}: {e}") from None
+
+
+def goal_outcome(step: Mapping[str, Any], weights: Mapping[str, float], weight: float, *,
+                 reached: bool, tipped: bool, slid: bool,
+                 stuck: bool) -> tuple[dict[str, float], bool, str | None]:
+    """The goal tasks' outcome and reward terms (SlopeTraversal, HillsideTraversal).
+
+    Success: ``reached`` (the goal within its radius), not tipped and not off the terrain
+    (``step["off_terrain"]``). A failure, unless a success: tipped, off the terrain, slid back
+    or stuck, named in that order of precedence. Terms: ``progress`` = w_progress ×
+    ``step["progress"]`` [m], ``energy`` = −w_energy × ``step["energy"]`` [J] / ``weight``
+    (m g [N], over 1 m), ``success`` = w_success, ``fail`` = −w_fail. Returns (terms, success,
+    the failure's name or None)."""
+    off = step["off_terrain"]
+    success = reached and not tipped and not off
+    failed = (tipped or off or slid or stuck) and not success
+    failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
+               else "stuck") if failed else None
+    terms = {
+        "progress": weights["w_progress"] * step["progress"],
+        "energy": -weights["w_energy"] * step["energy"] / weight,
+        "success": weights["w_success"] if success else 0.0,
+        "fail": -weights["w_fail"] if failed else 0.0,
+    }
+    return terms, success, failure
 
 
 def _check_rover(value: Any) -> None:

@@ -16,8 +16,9 @@ from typing import Any
 
 from wtim_gym import validation
 
-__all__ = ["MAX_TERRAIN_SAMPLES", "check_bool", "check_choice", "check_int", "check_mapping",
-           "check_pair", "check_real", "check_terrain_grid", "check_terrain_size", "config_value"]
+__all__ = ["MAX_TERRAIN_SAMPLES", "check_bool", "check_choice", "check_goal_termination",
+           "check_int", "check_mapping", "check_pair", "check_real", "check_terrain_grid",
+           "check_terrain_size", "config_value"]
 
 #: Largest height grid an environment builds (samples), as :class:`~wtim_gym.sim.terrain.Terrain`.
 MAX_TERRAIN_SAMPLES = 4_000_000
@@ -88,3 +89,13 @@ def check_terrain_size(config: Mapping[str, Any]) -> tuple[float, float]:
                         why=" (length along x, width along y)")
     check_terrain_grid(config, sx, sy)
     return sx, sy
+
+
+def check_goal_termination(config: Mapping[str, Any]) -> None:
+    """The goal tasks' termination keys (SlopeTraversal, HillsideTraversal): ``goal_radius`` in
+    (0, 10] m, ``tip_angle`` in (0, 180] deg, ``slide_limit`` in (0, 100] m, ``stuck_time`` in
+    (0, 1000] s."""
+    check_real(config, "goal_radius", 0.0, 10.0, "m", lo_open=True)
+    check_real(config, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
+    check_real(config, "slide_limit", 0.0, 100.0, "m", lo_open=True)
+    check_real(config, "stuck_time", 0.0, 1000.0, "s", lo_open=True)

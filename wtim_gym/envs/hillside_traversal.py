@@ -8,8 +8,14 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
-from wtim_gym.envs.config_checks import check_int, check_pair, check_real, check_terrain_size
+from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv, goal_outcome
+from wtim_gym.envs.config_checks import (
+    check_goal_termination,
+    check_int,
+    check_pair,
+    check_real,
+    check_terrain_size,
+)
 from wtim_gym.sim.terrain import Terrain
 
 __all__ = ["HillsideTraversalEnv", "HillsideLayout"]
@@ -168,10 +174,7 @@ class HillsideTraversalEnv(RoverEnv):
         check_int(c, "n_patches_on_line", 0, n)
         check_pair(c, "patch_half_length_range", 0.0, 20.0, "m", lo_open=True)
         check_pair(c, "patch_half_width_range", 0.0, 20.0, "m", lo_open=True)
-        check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
-        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
-        check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
-        check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
+        check_goal_termination(c)
         check_real(c, "stuck_distance", 0.0, 100.0, "m")
         # the start-to-goal line's extent along x at the steepest direct line on the gentlest hill
         d = c["goal_distance"]
@@ -254,7 +257,7 @@ class HillsideTraversalEnv(RoverEnv):
         self._backward: list[float] = []  # per step: travel against the heading [m], >= 0
 
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
-        c, w, sim = self.config, self.config["reward"], self.sim
+        c, sim = self.config, self.sim
         snap = sim.snapshot()
         pos, m = snap.position, snap.matrix
         x0, y0 = self._track[-1]
@@ -267,19 +270,10 @@ class HillsideTraversalEnv(RoverEnv):
         if len(self._track) > self._window:
             x0, y0 = self._track[-self._window - 1]
             stuck = math.hypot(pos[0] - x0, pos[1] - y0) < c["stuck_distance"]
-        off = step["off_terrain"]
-        self._success = step["goal_dist"] <= c["goal_radius"] and not tipped and not off
-        failed = (tipped or off or slid or stuck) and not self._success
-        self.failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
-                        else "stuck") if failed else None
-        mg = self.rover_cfg.mass * sim.gravity
-        terms = {
-            "progress": w["w_progress"] * step["progress"],
-            "energy": -w["w_energy"] * step["energy"] / mg,
-            "success": w["w_success"] if self._success else 0.0,
-            "fail": -w["w_fail"] if failed else 0.0,
-        }
-        return terms, self._success or failed
+        terms, self._success, self.failure = goal_outcome(
+            step, self.config["reward"], self.rover_cfg.mass * sim.gravity,
+            reached=step["goal_dist"] <= c["goal_radius"], tipped=tipped, slid=slid, stuck=stuck)
+        return terms, self._success or self.failure is not None
 
     def _info(self, terms: dict[str, float], terminated: bool,
               energies: tuple[float, float] | None = None) -> dict[str, Any]:

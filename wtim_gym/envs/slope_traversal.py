@@ -8,8 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv
-from wtim_gym.envs.config_checks import check_pair, check_real, check_terrain_size
+from wtim_gym.envs.base import TWIST_DRIVE, RoverEnv, goal_outcome
+from wtim_gym.envs.config_checks import (
+    check_goal_termination,
+    check_pair,
+    check_real,
+    check_terrain_size,
+)
 from wtim_gym.sim.terrain import Terrain
 
 __all__ = ["SlopeTraversalEnv", "SlopeTraversalV1Env"]
@@ -112,10 +117,7 @@ class SlopeTraversalEnv(RoverEnv):
         check_real(c, "goal_offset", -(sy - 2.0), sy - 2.0, "m",
                    why=f" (start and goal at least 1 m inside the terrain's sides, "
                        f"terrain_size[1] = {sy:g} m)")
-        check_real(c, "goal_radius", 0.0, 10.0, "m", lo_open=True)
-        check_real(c, "tip_angle", 0.0, 180.0, "deg", lo_open=True)
-        check_real(c, "slide_limit", 0.0, 100.0, "m", lo_open=True)
-        check_real(c, "stuck_time", 0.0, 1000.0, "s", lo_open=True)
+        check_goal_termination(c)
         check_real(c, "stuck_progress", 0.0, 100.0, "m")
         self._check_memory()
 
@@ -155,7 +157,7 @@ class SlopeTraversalEnv(RoverEnv):
         self.sim.reset_meters()
 
     def _reward(self, action: np.ndarray, step: dict[str, Any]) -> tuple[dict[str, float], bool]:
-        c, w, sim = self.config, self.config["reward"], self.sim
+        c, sim = self.config, self.sim
         d = step["goal_dist"]
         self._best_dist = d if self._best_dist is None else min(self._best_dist, d)
         self._history.append(d)
@@ -163,19 +165,10 @@ class SlopeTraversalEnv(RoverEnv):
         slid = d > self._best_dist + c["slide_limit"]
         stuck = (len(self._history) > self._window
                  and self._history[-self._window - 1] - d < c["stuck_progress"])
-        off = step["off_terrain"]
-        self._success = d <= c["goal_radius"] and not tipped and not off
-        failed = (tipped or off or slid or stuck) and not self._success
-        self.failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
-                        else "stuck") if failed else None
-        mg = self.rover_cfg.mass * sim.gravity
-        terms = {
-            "progress": w["w_progress"] * step["progress"],
-            "energy": -w["w_energy"] * step["energy"] / mg,
-            "success": w["w_success"] if self._success else 0.0,
-            "fail": -w["w_fail"] if failed else 0.0,
-        }
-        return terms, self._success or failed
+        terms, self._success, self.failure = goal_outcome(
+            step, self.config["reward"], self.rover_cfg.mass * sim.gravity,
+            reached=d <= c["goal_radius"], tipped=tipped, slid=slid, stuck=stuck)
+        return terms, self._success or self.failure is not None
 
     def _info(self, terms: dict[str, float], terminated: bool,
               energies: tuple[float, float] | None = None) -> dict[str, Any]:
