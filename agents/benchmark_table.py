@@ -187,11 +187,11 @@ def plot_profiles(scores: dict[str, Any], path: Path,
                   controllers: Sequence[str] | None = None) -> Path:
     """Performance profiles (fraction of episodes with a normalized score > τ), one panel per
     env; ``controllers``: the ones to draw (default: all)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from rliable import library as rly
+
+    from agents.evaluate import pyplot, save_figure
+
+    plt = pyplot()
 
     envs = list(scores)
     fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 3.8), squeeze=False)
@@ -208,11 +208,7 @@ def plot_profiles(scores: dict[str, Any], path: Path,
         ax.set_title(env_id, fontsize=9)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=110)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -295,7 +295,8 @@ def write_results(results: dict[str, dict[str, Any]], out: Path, meta: dict[str,
 
 
 # ---------------------------------------------------------------------------------- plots
-def _plt():
+def pyplot():
+    """matplotlib's pyplot on the non-interactive Agg backend (figures go to files)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -304,10 +305,19 @@ def _plt():
     return plt
 
 
+def save_figure(fig: Any, path: Path, dpi: int) -> Path:
+    """Lay ``fig`` out tightly, write it to ``path`` (its folder made if need be) and close it."""
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+    return path
+
+
 def plot_traces(results: dict[str, dict[str, Any]], path: Path, episode: int = 0,
                 title: str | None = None) -> Path:
     """Speed, mean |slip|, peak sinkage and electrical power of one episode per controller."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(7, 7.5), sharex=True)
     panels = [("speed", "path speed [m/s]", 1.0), ("slip", "mean |slip|", 1.0),
               ("sinkage", "max sinkage [cm]", 100.0), ("power", "power [W]", 1.0)]
@@ -325,11 +335,7 @@ def plot_traces(results: dict[str, dict[str, Any]], path: Path, episode: int = 0
     axes[0].legend(fontsize=8, loc="best")
     if title:
         axes[0].set_title(title)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=90)
 
 
 def _read_monitor(path: Path) -> dict[str, np.ndarray]:
@@ -399,7 +405,7 @@ def plot_learning_curves(run_dirs: Sequence[str | Path], path: Path, title: str 
 
     ``baselines`` maps a label to reference values (keys ``return``, ``success_rate``,
     ``distance_made_good``, ``energy_per_metre_all``) drawn as dashed lines."""
-    plt = _plt()
+    plt = pyplot()
     fig, axs = plt.subplots(2, 2, figsize=(9, 5.6))
     axes = axs.ravel()
     keys = [None, "success_rate", "distance_made_good", "energy_per_metre_all"]
@@ -446,11 +452,7 @@ def plot_learning_curves(run_dirs: Sequence[str | Path], path: Path, title: str 
     axes[0].legend(fontsize=6, ncol=2)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=72)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=72)
 
 
 def merge_results(paths: Sequence[str | Path], pool: Sequence[str] = ()) -> tuple[

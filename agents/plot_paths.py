@@ -48,11 +48,9 @@ def record_path(env: Any, policy: Any, seed: int) -> dict[str, Any]:
 def plot_paths(paths: Mapping[str, Mapping[str, Any]], path: Path,
                title: str | None = None) -> Path:
     """Draw :func:`record_path` results of one seed (one terrain) into ``path`` (PNG)."""
-    import matplotlib
+    from agents.evaluate import pyplot, save_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     first = next(iter(paths.values()))
     terrain = first["terrain"]
     xmin, xmax, ymin, ymax = terrain.extent
@@ -89,8 +87,4 @@ def plot_paths(paths: Mapping[str, Mapping[str, Any]], path: Path,
     ax.legend(fontsize=7, loc="lower left")
     if title:
         ax.set_title(title, fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=100)

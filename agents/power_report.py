@@ -51,7 +51,7 @@ import numpy as np
 
 from agents.cli import fmt_or_dash as _f
 from agents.cli import jsonable, positive_int, run
-from agents.evaluate import SB3Policy, _plt, make_env, make_policy
+from agents.evaluate import SB3Policy, make_env, make_policy, pyplot, save_figure
 from agents.rollout import run_episode
 
 __all__ = ["motor_envelope", "power_report", "record_episode"]
@@ -167,7 +167,7 @@ def _episode_summary(ep: dict[str, Any], bank, dt: float) -> dict[str, Any]:
 
 
 def _plot_timeseries(ep: dict[str, Any], path: Path, title: str) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7, 6.5), sharex=True)
     t = ep["time"]
     for i in range(ep["current"].shape[1]):
@@ -182,14 +182,12 @@ def _plot_timeseries(ep: dict[str, Any], path: Path, title: str) -> None:
     axes[0].set_title(title, fontsize=9)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)
 
 
 def _plot_operating_points(eps: list[dict[str, Any]], env_ev: dict[str, Any], bank, path: Path,
                            title: str) -> dict[str, Any]:
-    plt = _plt()
+    plt = pyplot()
     gear = np.asarray(bank.N, dtype=float)
     w = np.concatenate([(e["omega_motor"] / gear).reshape(-1) for e in eps])
     tau = np.concatenate([e["torque"].reshape(-1) for e in eps])
@@ -212,9 +210,7 @@ def _plot_operating_points(eps: list[dict[str, Any]], env_ev: dict[str, Any], ba
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)
     return {"wheel_speed_edges": xe, "torque_edges": ye, "counts": H}
 
 
