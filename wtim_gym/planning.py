@@ -206,10 +206,16 @@ def _slope_terms(terrain, x: np.ndarray, y: np.ndarray):
             np.arctan2(gy, gx).reshape(shape))
 
 
-def _move_cost(table: TravelCost, soil_a, soil_b, grade, uphill, direction, run, rise):
+def _move_cost(table: TravelCost, soil: tuple, grade: tuple, uphill: tuple, direction, run,
+               rise):
     """Energy [J] of straight moves of horizontal length ``run`` [m] in the world direction
-    ``direction`` [rad]: the mean of both end soils' cost at the move's grade and heading,
-    times the slope length."""
+    ``direction`` [rad], from their start and end nodes' soil index, hillside grade and uphill
+    azimuth (each a pair (start, end)): the mean of both soils' cost at the mean grade and the
+    heading from the mean uphill direction, times the slope length."""
+    soil_a, soil_b = soil
+    grade = 0.5 * (grade[0] + grade[1])
+    uphill = np.arctan2(np.sin(uphill[0]) + np.sin(uphill[1]),
+                        np.cos(uphill[0]) + np.cos(uphill[1]))
     psi = direction - uphill
     per_m = 0.5 * (table.at(soil_a, grade, psi) + table.at(soil_b, grade, psi))
     return per_m * np.hypot(run, rise)
@@ -228,11 +234,10 @@ def _clearance_soils(terrain, X: np.ndarray, Y: np.ndarray, table: TravelCost,
     angles = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
     probes = [(0.0, 0.0)] + [(r * math.cos(a), r * math.sin(a))
                              for r in (0.5 * clearance, clearance) for a in angles]
+    position = np.argsort(rank)  # of each soil in the ranking
     worst = np.full(soil.shape, -1)
     for dx, dy in probes:
-        k = terrain.soil_indices(X + dx, Y + dy)
-        pos = np.argsort(rank)[k]  # the rank position of the soil found
-        worst = np.maximum(worst, pos)
+        worst = np.maximum(worst, position[terrain.soil_indices(X + dx, Y + dy)])
     return rank[worst]
 
 
@@ -283,12 +288,10 @@ def energy_route(terrain, start: Sequence[float], goal: Sequence[float], table: 
     for m, (dx, dy) in enumerate(moves):
         ya, yb = slice(max(0, -dy), ny - max(0, dy)), slice(max(0, dy), ny - max(0, -dy) or None)
         xa, xb = slice(max(0, -dx), nx - max(0, dx)), slice(max(0, dx), nx - max(0, -dx) or None)
-        gm = 0.5 * (grade[ya, xa] + grade[yb, xb])
-        um = np.arctan2(np.sin(uphill[ya, xa]) + np.sin(uphill[yb, xb]),
-                        np.cos(uphill[ya, xa]) + np.cos(uphill[yb, xb]))
-        edge[m][ya, xa] = _move_cost(table, soil[ya, xa], soil[yb, xb], gm, um,
-                                     float(angles[m]), cell * math.hypot(dx, dy),
-                                     h[yb, xb] - h[ya, xa])
+        edge[m][ya, xa] = _move_cost(table, (soil[ya, xa], soil[yb, xb]),
+                                     (grade[ya, xa], grade[yb, xb]),
+                                     (uphill[ya, xa], uphill[yb, xb]), float(angles[m]),
+                                     cell * math.hypot(dx, dy), h[yb, xb] - h[ya, xa])
     edge_l = edge.tolist()  # python floats: the search's inner loop indexes them
     # states (direction arrived in, iy, ix); the start's "arrival" directions
     if heading is None:
@@ -349,9 +352,7 @@ def route_cost(terrain, points: np.ndarray, table: TravelCost, step: float = 0.1
     x, y = np.interp(t, s, pts[:, 0]), np.interp(t, s, pts[:, 1])
     h, grade, uphill = _slope_terms(terrain, x, y)
     k = terrain.soil_indices(x, y)
-    gm = 0.5 * (grade[:-1] + grade[1:])
-    um = np.arctan2(np.sin(uphill[:-1]) + np.sin(uphill[1:]),
-                    np.cos(uphill[:-1]) + np.cos(uphill[1:]))
     direction = np.arctan2(np.diff(y), np.diff(x))
-    return float(np.sum(_move_cost(table, k[:-1], k[1:], gm, um, direction, np.diff(t),
+    return float(np.sum(_move_cost(table, (k[:-1], k[1:]), (grade[:-1], grade[1:]),
+                                   (uphill[:-1], uphill[1:]), direction, np.diff(t),
                                    np.diff(h))))

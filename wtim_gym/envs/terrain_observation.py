@@ -104,12 +104,6 @@ class TerrainPatch:
         self._sinkage_grid = HeightGrid(np.ascontiguousarray(table[terrain.soil_map]),
                                         g.x0, g.y0, g.dx, g.dy)
 
-    def world_points(self, x: float, y: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
-        """World (x, y) [m] of the patch's points for a base at (x, y) with heading ``yaw``."""
-        c, s = math.cos(yaw), math.sin(yaw)
-        return (x + c * self.points_x - s * self.points_y,
-                y + s * self.points_x + c * self.points_y)
-
     def fill(self, height: np.ndarray, sinkage: np.ndarray, terrain: Any, x: float, y: float,
              yaw: float, rng: np.random.Generator | None = None) -> None:
         """Write the patch of a base at world (x, y) [m] heading ``yaw`` [rad] into the
