@@ -415,10 +415,9 @@ class OraclePolicy(SlipControlPolicy):
         self._progress = 0
         return self.route
 
-    def target(self) -> np.ndarray:
-        """The pure-pursuit point (world x, y [m]) for the rover's present position."""
+    def target(self, x: float, y: float) -> np.ndarray:
+        """The pure-pursuit point (world x, y [m]) for the rover at world (``x``, ``y``) [m]."""
         pts = self.route.points
-        x, y, _ = self._env.unwrapped.sim.base_position()
         d = np.hypot(pts[:, 0] - x, pts[:, 1] - y)
         ahead = slice(self._progress, min(len(pts), self._progress + 40))
         self._progress += int(np.argmin(d[ahead]))
@@ -430,8 +429,8 @@ class OraclePolicy(SlipControlPolicy):
             self.plan()
         obs = np.array(obs, dtype=float)
         if math.isfinite(self.route.energy):
-            tx, ty = self.target()
             x, y, _ = self._env.unwrapped.sim.base_position()
+            tx, ty = self.target(x, y)
             r = self._env.unwrapped.sim.base_rotation()  # body -> world
             dx, dy = tx - x, ty - y
             obs[self.index["goal"]] = (r[0, 0] * dx + r[1, 0] * dy, r[0, 1] * dx + r[1, 1] * dy)
