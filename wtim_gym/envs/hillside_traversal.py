@@ -44,16 +44,15 @@ class HillsideTraversalEnv(RoverEnv):
     r"""Energy-efficient traversal of a steep hillside with patchy soil
     (``wtim_gym/HillsideTraversal-v0``).
 
-    **Scenario.** A plane of ``ground_soil`` (default the paper's Table 2 dry sand: static Husky
-    sinkage 18 mm, good lateral grip) rising towards +x at a grade drawn per episode from
-    ``grade_range_deg`` (15–17°): steep enough that the Husky cannot climb straight up the fall
-    line (the slip controller crawls from 16° and stalls at 18°). The goal lies
+    **Scenario.** A plane of ``ground_soil`` (default the paper's Table 2 dry sand, which grips
+    on side slopes) rising towards +x at a grade drawn per episode from ``grade_range_deg``
+    (15–17°), about as steep as the Husky can climb straight up the fall line. The goal lies
     ``goal_distance`` m (horizontal) from the start, up and across the hill, on a bearing whose
     grade along the straight line is drawn from ``direct_grade_range_deg`` (7–9°), to the left
     or the right of the fall line at random; the rover starts facing it. Elliptical **patches
-    of** ``patch_soil`` (default Wong's LETE sand: stiff, static sinkage 3 mm, but its short
-    contact patch mobilises little lateral shear, so on the side slope the rover crabs 34–38°
-    downhill and slips, at 2–3× the energy per metre, and crawls) lie on the hill, aligned with
+    of** ``patch_soil`` (default Wong's LETE sand: stiff, but its short contact patch mobilises
+    little lateral shear, so on the side slope the rover crabs downhill and slips) lie on the
+    hill, aligned with
     the straight line's bearing: ``n_patches_on_line`` of them centred on the straight line
     (evenly spread along it, each at a random fraction, and up to 0.3 m to its side), the rest
     (``n_patches`` in total) anywhere at least 1.5 m plus their half-length from the start and
@@ -62,10 +61,8 @@ class HillsideTraversalEnv(RoverEnv):
     ``patch_half_length_range`` and ``patch_half_width_range``. The layout (:attr:`layout`) is
     a pure function of the reset seed.
 
-    Why these soils: on this hillside a side-slope track costs 12–29 % more than the fall line
-    at its grade, and no contouring or switchback saves energy (``wtim_gym.planning``'s model
-    and the simulation agree); loose dry-sand drifts on a 15° side slope make every controller
-    slide down. So the choice that saves energy is the route around the slippery patches:
+    The choice that saves energy is the route around the slippery patches (contouring and
+    switchbacks do not pay for this rover in sand; ``docs/environments.md`` says why):
     ``heuristic:oracle`` (the least-energy route on the true soil and slope, then the slip
     controller) against ``heuristic:straight`` (the slip controller steering at the goal);
     ``docs/environments.md`` has their figures.
@@ -101,9 +98,8 @@ class HillsideTraversalEnv(RoverEnv):
     ``−w_energy ·`` propulsion energy this step / (m g · 1 m); ``success`` = ``+w_success``;
     ``fail`` = ``−w_fail`` on a failure. An episode's return is thus w_progress × the distance
     made good − w_energy × E / (m g) plus the success or fail term: among successes, the return
-    ranks episodes by their energy. ``w_progress`` is 3 (SlopeTraversal's 1): on this hill the
-    straight line costs 0.8–1.1 m g per metre, so at 1 a metre of progress would not pay for
-    its energy and PPO learned to creep (0 % success in 290k steps).
+    ranks episodes by their energy. ``w_progress`` is 3, not SlopeTraversal's 1, so that a metre
+    of progress pays for its energy on this hill (``docs/development.md``).
 
     **Truncation**: ``max_episode_steps = 1800`` (180 s at the default 10 Hz) in the
     registration.
