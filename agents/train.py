@@ -28,7 +28,10 @@ arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 
 ``--vec-env batched --n-workers 2`` steps the envs in two worker processes, several envs
 each (``agents.vec_env.BatchedSubprocVecEnv``): the fastest on a 2-core machine
 (``benchmarks/bench_training.py``). The run is the same as with the default ``dummy``: the envs,
-their seeds and the order of their steps do not change.
+their seeds and the order of their steps do not change. ``--pin-workers`` binds each worker
+to one core; with ``--n-envs 32 --hp n_steps=64`` (the config's 2,048 samples per update in
+32 envs) it is the fastest setting measured on 2 cores (docs/benchmark.md, "Training
+throughput").
 
 Evaluate a result with ``python -m agents.evaluate --env ... --policy <out>/final_model.zip``.
 """
@@ -243,7 +246,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
           eval_episodes: int = 5,
           eval_seed: int = 10_000, checkpoint_freq: int = 25_000, progress_bar: bool = True,
           overrides: dict[str, Any] | None = None, verbose: int = 0,
-          algo: str = "ppo") -> dict[str, Any]:
+          algo: str = "ppo", pin_workers: bool = False) -> dict[str, Any]:
     """Train PPO (``algo="ppo"``) or SAC (``"sac"``); returns the summary written to
     ``<out>/train_summary.json``.
 
@@ -262,6 +265,9 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         raise ValueError(f"algo = {algo!r} is invalid: must be one of {', '.join(ALGORITHMS)}")
     if vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env = {vec_env!r} is invalid: must be one of {', '.join(VEC_ENVS)}")
+    if pin_workers and vec_env != "batched":
+        raise ValueError(f"pin_workers = True is invalid with vec_env = {vec_env!r}: it needs "
+                         "vec_env = 'batched'")
     algo_cls = {"ppo": PPO, "sac": SAC}[algo]
     torch.set_num_threads(1)
     out = Path(out)
@@ -283,7 +289,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         from agents.vec_env import BatchedSubprocVecEnv
 
         n_workers = int(n_workers or min(os.cpu_count() or 1, n_envs))
-        venv = BatchedSubprocVecEnv(fns, n_workers)
+        venv = BatchedSubprocVecEnv(fns, n_workers, pin_workers=pin_workers)
     else:
         venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
     venv.seed(seed)
@@ -296,6 +302,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     meta = {"env_id": env_id, "algo": algo, "seed": seed, "total_timesteps": steps,
             "n_envs": n_envs,
             "vec_env": vec_env, "n_workers": n_workers if vec_env == "batched" else None,
+            "pin_workers": bool(pin_workers),
             "hyperparams": jsonable(_jsonable_hp(raw)),
             "config": str(config) if not isinstance(config, dict) else None,
             "argv": sys.argv, "git_commit": git_commit(),
@@ -364,6 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "(agents.vec_env: --n-workers processes, several envs each)")
     ap.add_argument("--n-workers", type=positive_int, default=None,
                     help="worker processes of --vec-env batched (default: min(cores, n_envs))")
+    ap.add_argument("--pin-workers", action="store_true",
+                    help="bind each worker of --vec-env batched to one core (Linux)")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--eval-freq", type=non_negative_int, default=10_000, help="env steps; 0 = off")
     ap.add_argument("--eval-episodes", type=positive_int, default=5)
@@ -391,7 +400,7 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                     checkpoint_freq=args.checkpoint_freq,
                     progress_bar=not args.no_progress_bar, overrides=overrides,
-                    verbose=args.verbose, algo=args.algo)
+                    verbose=args.verbose, algo=args.algo, pin_workers=args.pin_workers)
     print(json.dumps(jsonable(summary), indent=1))
     return 0
 

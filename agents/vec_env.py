@@ -23,6 +23,13 @@ steps it (``tests/test_vec_env.py`` compares them step by step):
 * ``get_attr``, ``set_attr``, ``env_method`` and ``env_is_wrapped`` reach the envs through
   Gymnasium's ``get_wrapper_attr`` and SB3's ``is_wrapped``, for the chosen indices.
 
+``pin_workers=True`` binds worker ``k`` to one core, the ``k``-th (modulo their number) of
+the cores this process may run on (``os.sched_getaffinity``; Linux), before it builds its
+envs; the main process is left alone. A pinned worker no longer migrates to the core where the
+main process runs, which pays on a machine with as many cores as workers (docs/benchmark.md,
+"Training throughput", has the measured gain). It is off by default: two trainings pinned on
+the same machine share the same first cores. ``worker_cores()`` reports each worker's cores.
+
 Only ``Box`` observation spaces are supported (every wtim_gym env has one); another space is
 rejected with an error that names it. An exception in a worker is re-raised in the main
 process, with the worker's traceback as its message.
@@ -31,6 +38,7 @@ process, with the worker's traceback as its message.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -45,7 +53,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-__all__ = ["BatchedSubprocVecEnv", "split_evenly"]
+__all__ = ["BatchedSubprocVecEnv", "pinning_cores", "split_evenly"]
 
 
 def split_evenly(n: int, parts: int) -> list[range]:
@@ -71,12 +79,25 @@ def _step_one(env: gym.Env, action: np.ndarray) -> tuple[Any, float, bool, dict,
     return obs, float(reward), done, info, reset_info
 
 
-def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
+def pinning_cores(n_workers: int) -> list[int]:
+    """The core each of ``n_workers`` pinned workers runs on: the cores this process may use
+    (``os.sched_getaffinity``), in order, repeated if there are fewer than workers."""
+    if not hasattr(os, "sched_setaffinity"):
+        raise ValueError("pin_workers = True is invalid on this platform: it needs "
+                         "os.sched_setaffinity (Linux); use pin_workers = False")
+    cores = sorted(os.sched_getaffinity(0))
+    return [cores[k % len(cores)] for k in range(n_workers)]
+
+
+def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper,
+            core: int | None = None) -> None:
     from stable_baselines3.common.env_util import is_wrapped
 
     parent_remote.close()
     envs: list[gym.Env] = []
     try:
+        if core is not None:
+            os.sched_setaffinity(0, {core})
         envs = [fn() for fn in fns.var]
         remote.send(("ok", (envs[0].observation_space, envs[0].action_space,
                             envs[0].metadata, envs[0].render_mode)))
@@ -115,6 +136,9 @@ def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper) -> None:
                 out = [envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in idx]
             elif cmd == "is_wrapped":
                 out = [is_wrapped(envs[i], data[1]) for i in data[0]]
+            elif cmd == "cores":
+                out = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
+                    else None
             elif cmd == "render":
                 out = [env.render() for env in envs]
             elif cmd == "close":
@@ -137,23 +161,28 @@ class BatchedSubprocVecEnv(VecEnv):
     work). ``n_workers``: number of worker processes, in [1, len(env_fns)]; one per core is
     the intended use. ``start_method``: a ``multiprocessing`` start method; default
     ``"forkserver"`` where available, else ``"spawn"`` (both safe with torch threads).
+    ``pin_workers``: bind each worker to one core (the module's docstring says which, and
+    when it pays).
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int = 2,
-                 start_method: str | None = None) -> None:
+                 start_method: str | None = None, pin_workers: bool = False) -> None:
         if len(env_fns) == 0:
             raise ValueError("env_fns is empty: BatchedSubprocVecEnv needs at least one env")
         self.slices = split_evenly(len(env_fns), int(n_workers))
+        cores: list[int | None] = (list(pinning_cores(len(self.slices))) if pin_workers
+                                   else [None] * len(self.slices))
         if start_method is None:
             start_method = ("forkserver" if "forkserver" in mp.get_all_start_methods()
                             else "spawn")
         ctx = mp.get_context(start_method)
         self.remotes, self.processes = [], []
         self.closed = False
-        for sl in self.slices:
+        for sl, core in zip(self.slices, cores, strict=True):
             remote, work_remote = ctx.Pipe()
             fns = CloudpickleWrapper([env_fns[i] for i in sl])
-            proc = ctx.Process(target=_worker, args=(work_remote, remote, fns), daemon=True)
+            proc = ctx.Process(target=_worker, args=(work_remote, remote, fns, core),
+                               daemon=True)
             proc.start()
             work_remote.close()
             self.remotes.append(remote)
@@ -245,6 +274,11 @@ class BatchedSubprocVecEnv(VecEnv):
             raise ValueError(f"render_mode = {self.render_mode!r}: get_images needs 'rgb_array'")
         return [img for r in self._ask("render", [(w, None) for w in range(len(self.slices))])
                 for img in r]
+
+    def worker_cores(self) -> list[list[int] | None]:
+        """The cores each worker may run on (``os.sched_getaffinity`` in the worker; None where
+        the platform does not say), one list per worker."""
+        return self._ask("cores", [(w, None) for w in range(len(self.slices))])
 
     def has_attr(self, attr_name: str) -> bool:
         return bool(self._ask("has_attr", [(0, attr_name)])[0])

@@ -1,7 +1,7 @@
 """PPO training throughput beside the plain environment's own speed, in one run (issue 17).
 
 Run:  python benchmarks/bench_training.py [--env wtim_gym/SinkageEscape-v1] [--steps 40960]
-      [--variants dummy:8 subproc:8 batched:8:2 batched:16:2]
+      [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin]
 
 Prints, for one environment with its default settings:
 
@@ -13,10 +13,15 @@ Prints, for one environment with its default settings:
   (on a shared virtual machine it is less than P times one env: the cores are not idle);
 * **PPO**: stable-baselines3 PPO trained for ``--steps`` env steps with the project's
   hyperparameters (``configs/ppo/<task>.yaml``, as ``agents.train``: VecNormalize, one torch
-  thread) in each vectorisation: ``DummyVecEnv`` with 2 envs (the config's), and
-  ``SubprocVecEnv`` with 2 and 4 worker processes. Training steps/s = env steps / the wall time
-  of ``model.learn`` (rollouts and updates; building the envs is not counted), and its ratio to
-  the env alone.
+  thread) in each vectorisation of ``--variants``: ``dummy:N`` (``DummyVecEnv``, N envs in
+  this process), ``subproc:N`` (SB3's ``SubprocVecEnv``, one process per env) and
+  ``batched:N:W`` (``agents.vec_env.BatchedSubprocVecEnv``, N envs in W worker processes)
+  and ``batched:N:W:pin`` (the same with each worker bound to one core, ``--pin-workers``).
+  Every row keeps the config's samples per update (its ``n_envs × n_steps``, 8 × 256 = 2048
+  for SinkageEscape-v1): with N envs, ``n_steps`` = 2048 / N, so that every row trains the same
+  algorithm and only the parallelism differs (N must divide it). Training steps/s = env steps /
+  the wall time of ``model.learn`` (rollouts, auto-resets and updates; building the envs is
+  not counted), and its ratio to the env alone.
 
 The machine is shared and noisy; compare the ratios of one run. Timing only: nothing is asserted.
 """
@@ -28,12 +33,15 @@ import os
 import tempfile
 import time
 import warnings
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
 import wtim_gym  # noqa: F401  (registers the environments)
+
+ROOT = Path(__file__).resolve().parents[1]
 
 CONFIGS = {
     "wtim_gym/SinkageEscape-v1": "configs/ppo/sinkage_escape_v1.yaml",
@@ -82,31 +90,46 @@ def env_alone_parallel(env_id: str, steps: int, processes: int) -> float:
     return float(sum(rates))
 
 
-def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int,
-                 n_workers: int | None = None) -> float:
-    """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints)."""
-    from pathlib import Path
+def samples_per_update(env_id: str) -> int:
+    """The config's PPO samples per update, ``n_envs × n_steps``."""
+    from agents.train import load_hyperparams
 
+    hp = load_hyperparams(ROOT / CONFIGS[env_id], env_id)
+    return int(hp["n_envs"]) * int(hp["n_steps"])
+
+
+def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int,
+                 n_workers: int | None = None, pin_workers: bool = False) -> float:
+    """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints), with the
+    config's samples per update shared by ``n_envs`` envs."""
     from agents.train import train
 
-    root = Path(__file__).resolve().parents[1]
+    total = samples_per_update(env_id)
+    if total % n_envs:
+        raise ValueError(f"n_envs = {n_envs} is invalid for {env_id}: must divide the config's "
+                         f"{total} samples per update")
     with tempfile.TemporaryDirectory() as out:
-        summary = train(env_id, root / CONFIGS[env_id], out, seed=0, total_timesteps=steps,
+        summary = train(env_id, ROOT / CONFIGS[env_id], out, seed=0, total_timesteps=steps,
                         n_envs=n_envs, vec_env=vec_env, n_workers=n_workers, eval_freq=0,
-                        checkpoint_freq=0,
-                        progress_bar=False)
+                        checkpoint_freq=0, progress_bar=False,
+                        overrides={"n_steps": total // n_envs}, pin_workers=pin_workers)
     return float(summary["steps_per_s"])
 
 
-def _variant(text: str) -> tuple[str, int, int | None]:
+def _variant(text: str) -> tuple[str, int, int | None, bool]:
+    """``dummy:N``, ``subproc:N``, ``batched:N:W`` or ``batched:N:W:pin`` → (vec_env, N, W,
+    pinned)."""
     parts = text.split(":")
+    pin = len(parts) == 4 and parts[0] == "batched" and parts[3] == "pin"
+    nums = parts[1:3] if pin else parts[1:]
     ok = (len(parts) == 2 and parts[0] in ("dummy", "subproc")) or (
-        len(parts) == 3 and parts[0] == "batched")
-    if not ok or not all(p.isdigit() and int(p) >= 1 for p in parts[1:]) or (
-            len(parts) == 3 and int(parts[2]) > int(parts[1])):
+        len(parts) == 3 and parts[0] == "batched") or pin
+    if not ok or not all(p.isdigit() and int(p) >= 1 for p in nums) or (
+            len(nums) == 2 and int(nums[1]) > int(nums[0])):
         raise argparse.ArgumentTypeError(
-            f"{text!r}: must be dummy:N, subproc:N or batched:N:W (1 <= W <= N)")
-    return parts[0], int(parts[1]), int(parts[2]) if len(parts) == 3 else None
+            f"{text!r}: must be dummy:N, subproc:N, batched:N:W or batched:N:W:pin "
+            "(1 <= W <= N)")
+    return parts[0], int(nums[0]), int(nums[1]) if len(nums) == 2 else None, pin
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -114,9 +137,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--env", default="wtim_gym/SinkageEscape-v1", choices=sorted(CONFIGS))
     ap.add_argument("--steps", type=int, default=40_960, help="env steps per measurement")
     ap.add_argument("--variants", nargs="+", type=_variant,
-                    default=[("dummy", 8, None), ("subproc", 8, None), ("batched", 8, 2),
-                             ("batched", 16, 2)],
-                    help="vectorisations to train with: dummy:N, subproc:N, batched:N:W")
+                    default=[("dummy", 8, None, False), ("subproc", 8, None, False),
+                             ("batched", 8, 2, False), ("batched", 32, 2, False),
+                             ("batched", 32, 2, True)],
+                    help="vectorisations to train with: dummy:N, subproc:N, batched:N:W, "
+                         "batched:N:W:pin")
     ap.add_argument("--alone-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--alone-seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -124,19 +149,24 @@ def main(argv: list[str] | None = None) -> None:
     if args.alone_only:  # one process of the "env alone x P" row
         print(env_alone(args.env, args.steps, args.alone_seed))
         return
+    total = samples_per_update(args.env)
+    for _, n, _, _ in args.variants:  # refuse a bad variant before measuring anything
+        if total % n:
+            ap.error(f"--variants: {n} envs do not divide {args.env}'s {total} samples per update")
     alone = env_alone(args.env, args.steps)
     rows = [("env alone (1 process, resets included)", alone)]
     cores = os.cpu_count() or 1
     if cores > 1:
         rows.append((f"env alone x {cores} processes (summed)",
                      env_alone_parallel(args.env, args.steps, cores)))
-    for vec_env, n, w in args.variants:
-        name = f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
-        rows.append((name, ppo_training(args.env, args.steps, vec_env, n, w)))
+    for vec_env, n, w, pin in args.variants:
+        name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
+                + (" pinned" if pin else "") + f", n_steps {total // n}")
+        rows.append((name, ppo_training(args.env, args.steps, vec_env, n, w, pin)))
     print(f"{args.env}, {args.steps} env steps per row")
-    print(f"{'':42s} {'env steps/s':>12s} {'/ env alone':>12s}")
+    print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}")
     for name, v in rows:
-        print(f"{name:42s} {v:12.0f} {v / alone:12.2f}")
+        print(f"{name:56s} {v:12.0f} {v / alone:12.2f}")
 
 
 if __name__ == "__main__":

@@ -113,3 +113,13 @@ def test_bench_training_runs(capsys):
     mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2"])
     out = capsys.readouterr().out
     assert "env alone" in out and "PPO, dummy x 2" in out and "batched x 2 in 2 workers" in out
+    # every row trains with the config's 8 x 256 samples per update, shared by its envs
+    assert out.count("n_steps 1024") == 2, out
+
+
+def test_bench_training_refuses_a_variant_that_splits_an_update_unevenly(capsys):
+    pytest.importorskip("stable_baselines3")
+    mod = _load("bench_training")
+    with pytest.raises(SystemExit):
+        mod.main(["--steps", "64", "--variants", "batched:24:2"])
+    assert "24 envs do not divide" in capsys.readouterr().err

@@ -4,6 +4,8 @@ worker process, with ``DummyVecEnv``'s semantics env by env. Short episodes
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -13,10 +15,11 @@ from stable_baselines3.common.monitor import Monitor  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv  # noqa: E402
 
 from agents.train import make_env_fn  # noqa: E402
-from agents.vec_env import BatchedSubprocVecEnv, split_evenly  # noqa: E402
+from agents.vec_env import BatchedSubprocVecEnv, pinning_cores, split_evenly  # noqa: E402
 
 ENV_ID = "wtim_gym/SinkageEscape-v1"
 SHORT = {"max_episode_steps": 7}
+PINNABLE = hasattr(os, "sched_setaffinity")
 
 
 def _fns(n: int, kwargs=SHORT):
@@ -117,8 +120,8 @@ def test_a_worker_error_is_raised_in_the_main_process():
 
 @CROSS_PROCESS
 def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
-    """agents.train's run does not depend on the vectorisation: the same model parameters and
-    normalisation statistics after two PPO updates."""
+    """agents.train's run does not depend on the vectorisation, nor on pinning the workers to
+    cores: the same model parameters after two PPO updates."""
     from pathlib import Path
 
     import torch
@@ -130,12 +133,37 @@ def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
     hp = load_hyperparams(root / "configs" / "ppo" / "sinkage_escape_v1.yaml", ENV_ID)
     hp.update(n_steps=32, batch_size=64, n_epochs=2, n_envs=4, env_kwargs={"max_episode_steps": 20})
     params = {}
-    for kind in ("dummy", "batched"):
-        summary = train(ENV_ID, hp, tmp_path / kind, seed=3, total_timesteps=256, vec_env=kind,
-                        n_workers=2, eval_freq=0, checkpoint_freq=0, progress_bar=False)
+    kinds = [("dummy", False), ("batched", False)] + ([("batched", True)] if PINNABLE else [])
+    for kind, pin in kinds:
+        name = kind + ("_pinned" if pin else "")
+        summary = train(ENV_ID, hp, tmp_path / name, seed=3, total_timesteps=256, vec_env=kind,
+                        n_workers=2, eval_freq=0, checkpoint_freq=0, progress_bar=False,
+                        pin_workers=pin)
         assert summary["timesteps"] == 256
-        params[kind] = PPO.load(tmp_path / kind / "final_model.zip").policy.state_dict()
-    for k, v in params["dummy"].items():
-        assert torch.equal(v, params["batched"][k]), k
+        params[name] = PPO.load(tmp_path / name / "final_model.zip").policy.state_dict()
+    for name in params:
+        for k, v in params["dummy"].items():
+            assert torch.equal(v, params[name][k]), (name, k)
     with pytest.raises(ValueError, match="vec_env = 'threads' is invalid"):
         train(ENV_ID, hp, tmp_path / "x", vec_env="threads")
+    with pytest.raises(ValueError, match="pin_workers = True is invalid with vec_env = 'dummy'"):
+        train(ENV_ID, hp, tmp_path / "y", vec_env="dummy", pin_workers=True)
+
+
+@pytest.mark.skipif(not PINNABLE, reason="pinning needs os.sched_setaffinity (Linux)")
+def test_pinned_workers_each_run_on_one_core_of_this_process():
+    cores = sorted(os.sched_getaffinity(0))
+    n_workers = 3  # more workers than cores on a 2-core machine: the cores repeat in order
+    assert pinning_cores(n_workers) == [cores[k % len(cores)] for k in range(n_workers)]
+    venv = BatchedSubprocVecEnv(_fns(3), n_workers=n_workers, pin_workers=True)
+    free = BatchedSubprocVecEnv(_fns(2), n_workers=2)
+    try:
+        assert venv.worker_cores() == [[c] for c in pinning_cores(n_workers)]
+        assert free.worker_cores() == [cores, cores]  # unpinned: this process's cores
+        assert sorted(os.sched_getaffinity(0)) == cores  # the main process is left alone
+        venv.reset()
+        ob, *_ = venv.step(np.zeros((3, 2), np.float32))
+        assert ob.shape == (3, *venv.observation_space.shape)
+    finally:
+        venv.close()
+        free.close()
