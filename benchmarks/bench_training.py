@@ -1,7 +1,7 @@
 """PPO training throughput beside the plain environment's own speed, in one run (issue 17).
 
 Run:  python benchmarks/bench_training.py [--env wtim_gym/SinkageEscape-v1] [--steps 40960]
-      [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin]
+      [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin] [--repeats 1]
 
 Prints, for one environment with its default settings:
 
@@ -23,7 +23,9 @@ Prints, for one environment with its default settings:
   the wall time of ``model.learn`` (rollouts, auto-resets and updates; building the envs is
   not counted), and its ratio to the env alone.
 
-The machine is shared and noisy; compare the ratios of one run. Timing only: nothing is asserted.
+The machine is shared and noisy; compare the ratios of one round. ``--repeats R`` measures every
+row R times, round by round (env alone first), and prints each row's median and range of
+steps/s and of its ratio to the same round's env alone. Timing only: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -142,9 +144,14 @@ def main(argv: list[str] | None = None) -> None:
                              ("batched", 32, 2, True)],
                     help="vectorisations to train with: dummy:N, subproc:N, batched:N:W, "
                          "batched:N:W:pin")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="rounds of every row (the env alone first in each); > 1 prints the "
+                         "median and range of each row over the rounds")
     ap.add_argument("--alone-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--alone-seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error(f"--repeats = {args.repeats} is invalid: must be >= 1")
     warnings.simplefilter("ignore")
     if args.alone_only:  # one process of the "env alone x P" row
         print(env_alone(args.env, args.steps, args.alone_seed))
@@ -153,21 +160,34 @@ def main(argv: list[str] | None = None) -> None:
     for _, n, _, _ in args.variants:  # refuse a bad variant before measuring anything
         if total % n:
             ap.error(f"--variants: {n} envs do not divide {args.env}'s {total} samples per update")
-    alone = env_alone(args.env, args.steps)
-    rows = [("env alone (1 process, resets included)", alone)]
-    cores = os.cpu_count() or 1
-    if cores > 1:
-        rows.append((f"env alone x {cores} processes (summed)",
-                     env_alone_parallel(args.env, args.steps, cores)))
-    for vec_env, n, w, pin in args.variants:
-        name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
-                + (" pinned" if pin else "") + f", n_steps {total // n}")
-        rows.append((name, ppo_training(args.env, args.steps, vec_env, n, w, pin)))
-    print(f"{args.env}, {args.steps} env steps per row")
-    print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}")
-    for name, v in rows:
-        print(f"{name:56s} {v:12.0f} {v / alone:12.2f}")
-
+    names, speeds, ratios = [], [], []  # speeds[r][i]: round r, row i
+    for _ in range(args.repeats):
+        alone = env_alone(args.env, args.steps)
+        rows = [("env alone (1 process, resets included)", alone)]
+        cores = os.cpu_count() or 1
+        if cores > 1:
+            rows.append((f"env alone x {cores} processes (summed)",
+                         env_alone_parallel(args.env, args.steps, cores)))
+        for vec_env, n, w, pin in args.variants:
+            name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
+                    + (" pinned" if pin else "") + f", n_steps {total // n}")
+            rows.append((name, ppo_training(args.env, args.steps, vec_env, n, w, pin)))
+        names = [name for name, _ in rows]
+        speeds.append([v for _, v in rows])
+        ratios.append([v / alone for _, v in rows])
+    print(f"{args.env}, {args.steps} env steps per row, {args.repeats} round(s)")
+    if args.repeats == 1:
+        print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}")
+        for name, v, q in zip(names, speeds[0], ratios[0], strict=True):
+            print(f"{name:56s} {v:12.0f} {q:12.2f}")
+        return
+    # the host's speed drifts between rounds: the ratio to the same round's env alone is the
+    # figure to compare; the range shows how far a row moves from round to round
+    v, q = np.array(speeds), np.array(ratios)
+    print(f"{'':56s} {'env steps/s: median (range)':>28s} {'/ env alone: median (range)':>28s}")
+    for i, name in enumerate(names):
+        print(f"{name:56s} {np.median(v[:, i]):10.0f} ({v[:, i].min():5.0f}-{v[:, i].max():5.0f})"
+              f" {np.median(q[:, i]):14.2f} ({q[:, i].min():4.2f}-{q[:, i].max():4.2f})")
 
 if __name__ == "__main__":
     main()
