@@ -170,7 +170,7 @@ class BatchedSubprocVecEnv(VecEnv):
         if len(env_fns) == 0:
             raise ValueError("env_fns is empty: BatchedSubprocVecEnv needs at least one env")
         self.slices = split_evenly(len(env_fns), int(n_workers))
-        cores: list[int | None] = (list(pinning_cores(len(self.slices))) if pin_workers
+        cores: list[int | None] = ([*pinning_cores(len(self.slices))] if pin_workers
                                    else [None] * len(self.slices))
         if start_method is None:
             start_method = ("forkserver" if "forkserver" in mp.get_all_start_methods()
