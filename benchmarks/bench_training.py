@@ -189,5 +189,6 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{name:56s} {np.median(v[:, i]):10.0f} ({v[:, i].min():5.0f}-{v[:, i].max():5.0f})"
               f" {np.median(q[:, i]):14.2f} ({q[:, i].min():4.2f}-{q[:, i].max():4.2f})")
 
+
 if __name__ == "__main__":
     main()
