@@ -100,21 +100,17 @@ def samples_per_update(env_id: str) -> int:
     return int(hp["n_envs"]) * int(hp["n_steps"])
 
 
-def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int,
+def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int, n_steps: int,
                  n_workers: int | None = None, pin_workers: bool = False) -> float:
-    """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints), with the
-    config's samples per update shared by ``n_envs`` envs."""
+    """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints), with
+    ``n_steps`` per env and update."""
     from agents.train import train
 
-    total = samples_per_update(env_id)
-    if total % n_envs:
-        raise ValueError(f"n_envs = {n_envs} is invalid for {env_id}: must divide the config's "
-                         f"{total} samples per update")
     with tempfile.TemporaryDirectory() as out:
         summary = train(env_id, ROOT / CONFIGS[env_id], out, seed=0, total_timesteps=steps,
                         n_envs=n_envs, vec_env=vec_env, n_workers=n_workers, eval_freq=0,
                         checkpoint_freq=0, progress_bar=False,
-                        overrides={"n_steps": total // n_envs}, pin_workers=pin_workers)
+                        overrides={"n_steps": n_steps}, pin_workers=pin_workers)
     return float(summary["steps_per_s"])
 
 
@@ -171,7 +167,8 @@ def main(argv: list[str] | None = None) -> None:
         for vec_env, n, w, pin in args.variants:
             name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
                     + (" pinned" if pin else "") + f", n_steps {total // n}")
-            rows.append((name, ppo_training(args.env, args.steps, vec_env, n, w, pin)))
+            rows.append((name, ppo_training(args.env, args.steps, vec_env, n, total // n, w,
+                                            pin)))
         names = [name for name, _ in rows]
         speeds.append([v for _, v in rows])
         ratios.append([v / alone for _, v in rows])
