@@ -6,7 +6,7 @@
 # The env's own action (twist drive commands), no wrapper. 8 envs x 256 steps = 2048 per update,
 # 5 epochs of minibatches of 256 (cheaper updates than SB3's 10 x 64), a learning rate decaying
 # linearly to 0, observation + reward normalisation. docs/benchmark.md has the results.
-# Faster on 2 cores, with the same 2048 samples per update (and the same success, 3 seeds):
+# Faster on 2 cores, with the same 2048 samples per update (docs/benchmark.md, "Training throughput"):
 #   add --n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --pin-workers
 wtim_gym/SinkageEscape-v1:
   n_envs: 8
