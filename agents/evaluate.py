@@ -50,7 +50,7 @@ import json
 import math
 import pickle
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -186,6 +186,15 @@ INTERFACE_KEYS = ("observation", "terrain_observation", "drive_interface", "cont
                   "command_rate_limit", "rover")
 
 
+def _same_setting(trained: Any, here: Any) -> bool:
+    """Whether an env config value ``here`` is what the training's ``env_kwargs`` value
+    ``trained`` set: equal, or for a mapping (e.g. ``terrain_observation``), which the env
+    merges into its defaults, every key of ``trained`` the same in ``here``."""
+    if isinstance(trained, Mapping) and isinstance(here, Mapping):
+        return all(k in here and _same_setting(v, here[k]) for k, v in trained.items())
+    return bool(trained == here)
+
+
 def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
     """``policy`` as the environment's policy: a model trained with an ``env_wrapper`` (its
     training config says so) is run through the matching policy of :mod:`agents.wrappers`. A
@@ -196,8 +205,9 @@ def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
     cfg = training_config(model_path)
     hp = (cfg or {}).get("hyperparams") or {}
     trained_on = {k: v for k, v in (hp.get("env_kwargs") or {}).items() if k in INTERFACE_KEYS}
-    mismatch = {k: (v, env.unwrapped.config.get(k)) for k, v in trained_on.items()
-                if k in env.unwrapped.config and env.unwrapped.config[k] != v}
+    here = env.unwrapped.config
+    mismatch = {k: (v, here.get(k)) for k, v in trained_on.items()
+                if k in here and not _same_setting(v, here[k])}
     if mismatch:
         want = ", ".join(f"{k}={v!r} (this env: {here!r})" for k, (v, here) in mismatch.items())
         raise ValueError(f"{model_path} was trained with env_kwargs {trained_on}, which this env "

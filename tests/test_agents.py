@@ -389,3 +389,29 @@ def test_a_model_trained_on_another_observation_is_refused_naming_it(tmp_path):
         wrap_trained(SB3Policy.load(model), model, env)  # the reward alone: accepted
     finally:
         env.close()
+
+
+def test_a_partial_terrain_observation_setting_matches_the_env_that_merges_it(tmp_path):
+    """A training config's ``terrain_observation`` names only the settings it changed; the env
+    merges them into its defaults. The same settings are accepted, another value is refused."""
+    pytest.importorskip("stable_baselines3")
+    import shutil
+
+    from agents.evaluate import SB3Policy, make_env, wrap_trained
+
+    model = tmp_path / "final_model.zip"
+    shutil.copy(ROOT / "agents" / "pretrained" / "ppo_slope_traversal_v1.zip", model)
+    wide = {"observation": "terrain", "terrain_observation": {"cells": 9, "spacing": 1.0}}
+    cfg = {"hyperparams": {"env_kwargs": wide}}
+    (tmp_path / "config.json").write_text(json.dumps(cfg))
+    env = make_env("wtim_gym/SlopeTraversal-v1", wide)
+    other = make_env("wtim_gym/SlopeTraversal-v1", {"observation": "terrain"})
+    try:
+        assert env.unwrapped.config["terrain_observation"]["height_noise"] == 0.0  # merged
+        wrap_trained(SB3Policy.load(model), model, env)
+        with pytest.raises(ValueError, match=r"terrain_observation=.*'spacing': 1\.0.*"
+                                             r"this env: .*'spacing': 0\.5"):
+            wrap_trained(SB3Policy.load(model), model, other)
+    finally:
+        env.close()
+        other.close()
