@@ -181,9 +181,10 @@ def training_config(model_path: str | Path) -> dict[str, Any] | None:
     return None
 
 
-#: env config keys that change what a policy sees or commands (its observation and action)
+#: env config keys that change what a policy sees or commands (its observation and action,
+#: and how long an action lasts)
 INTERFACE_KEYS = ("observation", "terrain_observation", "drive_interface", "control",
-                  "command_rate_limit", "rover")
+                  "command_rate_limit", "control_rate", "rover")
 
 
 def _same_setting(trained: Any, here: Any) -> bool:

@@ -387,6 +387,11 @@ def test_a_model_trained_on_another_observation_is_refused_naming_it(tmp_path):
         cfg["hyperparams"]["env_kwargs"].pop("observation")
         (tmp_path / "config.json").write_text(json.dumps(cfg))
         wrap_trained(SB3Policy.load(model), model, env)  # the reward alone: accepted
+        # a policy's action lasts one control period: another control rate is refused too
+        cfg["hyperparams"]["env_kwargs"]["control_rate"] = 10.0
+        (tmp_path / "config.json").write_text(json.dumps(cfg))
+        with pytest.raises(ValueError, match=r"control_rate=10\.0 \(this env: 20\.0\)"):
+            wrap_trained(SB3Policy.load(model), model, env)
     finally:
         env.close()
 
