@@ -1,5 +1,6 @@
-"""HillsideTraversal-v0: the seeded layout, the observation, the config checks, the soils'
-sinkage against the steady state, and the ladder of controllers (random, straight, oracle)."""
+"""HillsideTraversal-v0 and -v1: the seeded layout, the observation, the config checks, the
+soils' sinkage against the steady state, v1 as v0 at 2.5 Hz, and the ladder of controllers
+(random, straight, oracle) on both."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from wtim_gym.sim.terrain import Terrain
 from wtim_gym.terramechanics import steady_state
 
 ENV_ID = "wtim_gym/HillsideTraversal-v0"
+ENV_V1 = "wtim_gym/HillsideTraversal-v1"
 #: a layout on which the straight line crosses its patch and the oracle goes around it
 LADDER_SEED = 103
 
@@ -125,9 +127,9 @@ def test_static_and_driving_sinkage_match_the_steady_state(soil):
     sim.close()
 
 
-@pytest.fixture(scope="module")
-def ladder():
-    env = gym.make(ENV_ID)
+@pytest.fixture(scope="module", params=[ENV_ID, ENV_V1])
+def ladder(request):
+    env = gym.make(request.param)
     out = {name: run_episode(env, make_policy(name, env), LADDER_SEED, record=False)
            for name in ("straight", "oracle")}
     out["random"] = run_episode(env, RandomPolicy(env.action_space, LADDER_SEED), LADDER_SEED,
@@ -143,10 +145,36 @@ def test_ladder_random_fails(ladder):
 
 def test_ladder_straight_succeeds_at_a_higher_energy_than_the_oracle(ladder):
     """On this seed the straight line crosses its LETE patch (crabbing, slipping) and the
-    oracle's route goes around it: measured 31 % less energy per metre."""
+    oracle's route goes around it: measured 31 % less energy per metre at 10 Hz (v0), 29 % at
+    2.5 Hz (v1)."""
     straight, oracle = ladder["straight"], ladder["oracle"]
     assert straight["success"] and oracle["success"]
     assert oracle["energy_per_metre"] < 0.85 * straight["energy_per_metre"]
+
+
+def test_v1_is_v0_at_two_and_a_half_hertz():
+    """v1 acts every 0.4 s for the same 180 s; the layout of a seed, the spaces and the
+    physics are v0's: v0 made with control_rate=2.5 steps bit-identically."""
+    v1 = gym.make(ENV_V1)
+    v0 = gym.make(ENV_ID, control_rate=2.5)
+    assert v1.unwrapped.config["control_rate"] == 2.5
+    assert gym.make(ENV_ID).unwrapped.config["control_rate"] == 10.0
+    assert v1.spec.max_episode_steps / 2.5 == gym.spec(ENV_ID).max_episode_steps / 10.0 == 180
+    assert v1.observation_space == v0.observation_space
+    assert v1.action_space == v0.action_space
+    o1, _ = v1.reset(seed=7)
+    o0, _ = v0.reset(seed=7)
+    np.testing.assert_array_equal(v1.unwrapped.layout.patches, v0.unwrapped.layout.patches)
+    np.testing.assert_array_equal(o1, o0)
+    x0 = np.array(v1.unwrapped.sim.base_position()[:2])
+    for a in ([1.0, 0.0], [0.6, 0.3], [0.6, -0.3]):
+        r1, r0 = v1.step(np.array(a)), v0.step(np.array(a))
+        np.testing.assert_array_equal(r1[0], r0[0])
+        assert r1[1] == r0[1]
+    # three steps of 0.4 s under the 2 /s slew limit: it has driven a few decimetres
+    assert 0.1 < np.hypot(*(np.array(v1.unwrapped.sim.base_position()[:2]) - x0)) < 1.5
+    v1.close()
+    v0.close()
 
 
 def test_plot_paths_draws_each_track(tmp_path):

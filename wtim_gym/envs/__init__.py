@@ -10,6 +10,7 @@ id                                        class                                 
 ``wtim_gym/TractionControl-v0``           :class:`.TractionControlEnv`           1000
 ``wtim_gym/TractionControl-v1``           :class:`.TractionControlV1Env`         1200
 ``wtim_gym/HillsideTraversal-v0``         :class:`.HillsideTraversalEnv`         1800
+``wtim_gym/HillsideTraversal-v1``         :class:`.HillsideTraversalV1Env`       450
 ``wtim_gym/SinkageEscapeInching-v0``      :class:`.SinkageEscapeInchingEnv`      3600
 ========================================  =====================================  ==================
 
@@ -28,6 +29,8 @@ ENVS: dict[str, tuple[str, int]] = {
                                     1200),
     "wtim_gym/HillsideTraversal-v0": (
         "wtim_gym.envs.hillside_traversal:HillsideTraversalEnv", 1800),
+    "wtim_gym/HillsideTraversal-v1": (
+        "wtim_gym.envs.hillside_traversal:HillsideTraversalV1Env", 450),
     # MER with an actuated wheelbase (mer_inch) in a trap where full throttle digs in
     "wtim_gym/SinkageEscapeInching-v0": (
         "wtim_gym.envs.sinkage_escape_inching:SinkageEscapeInchingEnv", 3600),

@@ -1,5 +1,5 @@
-"""HillsideTraversal-v0: reach a goal up and across a steep hillside with slippery soil
-patches, on the least energy per metre."""
+"""HillsideTraversal-v0 and -v1: reach a goal up and across a steep hillside with slippery
+soil patches, on the least energy per metre."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from wtim_gym.envs.config_checks import (
 )
 from wtim_gym.sim.terrain import Terrain
 
-__all__ = ["HillsideTraversalEnv", "HillsideLayout"]
+__all__ = ["HillsideTraversalEnv", "HillsideTraversalV1Env", "HillsideLayout"]
 
 
 class HillsideLayout:
@@ -123,6 +123,7 @@ class HillsideTraversalEnv(RoverEnv):
 
     **Version History**
 
+    * v1 (:class:`HillsideTraversalV1Env`): the control rate 2.5 Hz, at which PPO learns it.
     * v0: this task, added because SlopeTraversal's uniform slope leaves no choice that saves
       energy.
     """
@@ -279,3 +280,34 @@ class HillsideTraversalEnv(RoverEnv):
         info["failure"] = getattr(self, "failure", None)
         info["energy_per_straight_metre"] = info["energy"] / float(self.config["goal_distance"])
         return info
+
+
+class HillsideTraversalV1Env(HillsideTraversalEnv):
+    """The hillside at a 2.5 Hz control rate (``wtim_gym/HillsideTraversal-v1``).
+
+    The scenario, observation, reward, success, failure modes and config keys of
+    :class:`HillsideTraversalEnv` (its docstring is the specification), with one change: the
+    agent acts every 0.4 s (``control_rate = 2.5`` Hz, 80 physics steps of 5 ms per env
+    step) instead of every 0.1 s. The physics, the slew-rate limit (2 per second, so a
+    command moves by at most 0.8 per step) and every limit in seconds are v0's; the time limit
+    is the same 180 s, ``max_episode_steps = 450``.
+
+    Why: at 10 Hz PPO with the terrain observation peaked at 40–60 % success and then
+    degraded, on every configuration tried; at 2.5 Hz the same PPO reaches the goal in nearly
+    every episode, on less energy per metre than the oracle planner (``docs/benchmark.md``).
+    A rover's navigation layer sends its drive a velocity command at a few hertz, and its motor
+    controllers track it between commands, so 2.5 Hz is the rate at which a route is chosen.
+    The reference controllers (``heuristic:straight``, ``heuristic:oracle``) run at the
+    env's rate; at 2.5 Hz they reach the goal as often as at 10 Hz, on 1–3 % more energy.
+
+    **Version History**
+
+    * v1: the control rate 2.5 Hz (from 10 Hz), ``max_episode_steps`` 450 (from 1800).
+    * v0: 10 Hz.
+    """
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg["control_rate"] = 2.5
+        return cfg
