@@ -48,6 +48,7 @@ REFERENCE_SCORES: dict[str, ReferenceScores] = {
     "wtim_gym/TractionControl-v0": ReferenceScores(-62.494, -7.556, "heuristic:slip"),
     "wtim_gym/TractionControl-v1": ReferenceScores(-554.527, 14.664, "heuristic:slip"),
     "wtim_gym/HillsideTraversal-v0": ReferenceScores(-14.737, 19.073, "heuristic:straight"),
+    "wtim_gym/HillsideTraversal-v1": ReferenceScores(-14.376, 19.266, "heuristic:straight"),
 }
 
 
