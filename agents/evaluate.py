@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib
 import json
 import math
 import pickle
@@ -196,24 +197,47 @@ def _same_setting(trained: Any, here: Any) -> bool:
     return bool(trained == here)
 
 
+def trained_interface(cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The :data:`INTERFACE_KEYS` settings a model was trained with, from its training config
+    (``agents.train``'s ``config.json``): its ``env_kwargs``, and for the keys they leave out
+    the defaults of the env it was trained on (``env_id``), so that a model trained on
+    HillsideTraversal-v1 (2.5 Hz by default) is told from one trained on v0 (10 Hz). With a
+    ``config`` file among the ``env_kwargs``, or an env id that is not registered, only the
+    ``env_kwargs`` themselves."""
+    import gymnasium
+
+    kwargs = (cfg.get("hyperparams") or {}).get("env_kwargs") or {}
+    out = {k: v for k, v in kwargs.items() if k in INTERFACE_KEYS}
+    env_id = cfg.get("env_id")
+    if "config" in kwargs or not isinstance(env_id, str) or env_id not in gymnasium.registry:
+        return out
+    entry = gymnasium.spec(env_id).entry_point
+    if not isinstance(entry, str):
+        return out
+    module, _, name = entry.partition(":")
+    defaults = getattr(importlib.import_module(module), name).default_config()
+    return {**{k: defaults[k] for k in INTERFACE_KEYS if k in defaults}, **out}
+
+
 def wrap_trained(policy: SB3Policy, model_path: str | Path, env):
     """``policy`` as the environment's policy: a model trained with an ``env_wrapper`` (its
     training config says so) is run through the matching policy of :mod:`agents.wrappers`. A
-    model trained with ``env_kwargs`` of :data:`INTERFACE_KEYS` (e.g. ``observation="terrain"``)
-    that ``env`` was not made with is refused, naming them (reward weights may differ)."""
+    model trained with settings of :data:`INTERFACE_KEYS` (:func:`trained_interface`: e.g.
+    ``observation="terrain"``, or another control rate) other than ``env``'s is refused, naming
+    them (reward weights may differ)."""
     from agents.wrappers import wrap_policy, wrapper_spec
 
     cfg = training_config(model_path)
     hp = (cfg or {}).get("hyperparams") or {}
-    trained_on = {k: v for k, v in (hp.get("env_kwargs") or {}).items() if k in INTERFACE_KEYS}
+    trained_on = trained_interface(cfg or {})
     here = env.unwrapped.config
     mismatch = {k: (v, here.get(k)) for k, v in trained_on.items()
                 if k in here and not _same_setting(v, here[k])}
     if mismatch:
-        want = ", ".join(f"{k}={v!r} (this env: {here!r})" for k, (v, here) in mismatch.items())
-        raise ValueError(f"{model_path} was trained with env_kwargs {trained_on}, which this env "
-                         f"lacks: {want}; make the env with them (agents.evaluate "
-                         f"--env-kwargs '{json.dumps(trained_on)}')")
+        want = ", ".join(f"{k}={v!r} (this env: {h!r})" for k, (v, h) in mismatch.items())
+        fix = json.dumps({k: v for k, (v, _) in mismatch.items()})
+        raise ValueError(f"{model_path} was trained with settings this env lacks: {want}; make "
+                         f"the env with them (agents.evaluate --env-kwargs '{fix}')")
     wrapper = hp.get("env_wrapper")
     return wrap_policy(policy, env, wrapper_spec(wrapper) if wrapper is not None else None)
 

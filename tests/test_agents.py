@@ -396,6 +396,31 @@ def test_a_model_trained_on_another_observation_is_refused_naming_it(tmp_path):
         env.close()
 
 
+def test_a_model_trained_at_the_default_rate_of_another_version_is_refused():
+    """The settings a model was trained with include its training env's defaults: the
+    HillsideTraversal-v1 model (2.5 Hz, v1's default, not in its env_kwargs) is refused on v0
+    (10 Hz), naming control_rate, and accepted on v0 made at 2.5 Hz."""
+    pytest.importorskip("stable_baselines3")
+    from agents.evaluate import make_env, make_policy, trained_interface
+
+    path = ROOT / "agents" / "pretrained" / "ppo_hillside_traversal_v1.zip"
+    cfg = json.loads(path.with_name(path.stem + "_config.json").read_text())
+    got = trained_interface(cfg)
+    assert got["control_rate"] == 2.5 and got["observation"] == "terrain"
+    assert got["drive_interface"] == "twist" and got["rover"] == "husky"
+    v0 = make_env("wtim_gym/HillsideTraversal-v0", {"observation": "terrain"})
+    ok = make_env("wtim_gym/HillsideTraversal-v0", {"observation": "terrain",
+                                                    "control_rate": 2.5})
+    try:
+        with pytest.raises(ValueError, match=r"control_rate=2\.5 \(this env: 10\.0\).*"
+                                             r"--env-kwargs '\{\"control_rate\": 2\.5\}'"):
+            make_policy(str(path), v0)
+        make_policy(str(path), ok)
+    finally:
+        v0.close()
+        ok.close()
+
+
 def test_a_partial_terrain_observation_setting_matches_the_env_that_merges_it(tmp_path):
     """A training config's ``terrain_observation`` names only the settings it changed; the env
     merges them into its defaults. The same settings are accepted, another value is refused."""
