@@ -158,7 +158,9 @@ def test_v1_is_v0_at_two_and_a_half_hertz():
     v1 = gym.make(ENV_V1)
     v0 = gym.make(ENV_ID, control_rate=2.5)
     assert v1.unwrapped.config["control_rate"] == 2.5
-    assert gym.make(ENV_ID).unwrapped.config["control_rate"] == 10.0
+    v0_default = gym.make(ENV_ID)
+    assert v0_default.unwrapped.config["control_rate"] == 10.0
+    v0_default.close()
     assert v1.spec.max_episode_steps / 2.5 == gym.spec(ENV_ID).max_episode_steps / 10.0 == 180
     assert v1.observation_space == v0.observation_space
     assert v1.action_space == v0.action_space
