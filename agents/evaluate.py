@@ -202,19 +202,16 @@ def trained_interface(cfg: Mapping[str, Any]) -> dict[str, Any]:
     (``agents.train``'s ``config.json``): its ``env_kwargs``, and for the keys they leave out
     the defaults of the env it was trained on (``env_id``), so that a model trained on
     HillsideTraversal-v1 (2.5 Hz by default) is told from one trained on v0 (10 Hz). With a
-    ``config`` file among the ``env_kwargs``, or an env id that is not registered, only the
-    ``env_kwargs`` themselves."""
-    import gymnasium
+    ``config`` file among the ``env_kwargs``, or an env id that is not one of
+    :data:`wtim_gym.envs.ENVS`, only the ``env_kwargs`` themselves."""
+    from wtim_gym.envs import ENVS
 
     kwargs = (cfg.get("hyperparams") or {}).get("env_kwargs") or {}
     out = {k: v for k, v in kwargs.items() if k in INTERFACE_KEYS}
     env_id = cfg.get("env_id")
-    if "config" in kwargs or not isinstance(env_id, str) or env_id not in gymnasium.registry:
+    if "config" in kwargs or not isinstance(env_id, str) or env_id not in ENVS:
         return out
-    entry = gymnasium.spec(env_id).entry_point
-    if not isinstance(entry, str):
-        return out
-    module, _, name = entry.partition(":")
+    module, _, name = ENVS[env_id][0].partition(":")
     defaults = getattr(importlib.import_module(module), name).default_config()
     return {**{k: defaults[k] for k in INTERFACE_KEYS if k in defaults}, **out}
 
