@@ -292,13 +292,11 @@ class HillsideTraversalV1Env(HillsideTraversalEnv):
     command moves by at most 0.8 per step) and every limit in seconds are v0's; the time limit
     is the same 180 s, ``max_episode_steps = 450``.
 
-    Why: at 10 Hz PPO with the terrain observation peaked at 40–60 % success and then
-    degraded (with its exploration noise held for 0.4 s, gSDE, it learns v0 in 58–88 %); at
-    2.5 Hz the same PPO reaches the goal in 94–100 % of the episodes, on less energy per metre
-    than the oracle planner (``docs/benchmark.md``). A rover's navigation layer commands its
-    drive at a few hertz and its motor controllers track the command in between; 2.5 Hz is such
-    a rate. The reference controllers (``heuristic:straight``, ``heuristic:oracle``) run at the
-    env's rate; at 2.5 Hz they reach the goal as often as at 10 Hz, on 1–3 % more energy.
+    Why: PPO with the terrain observation learns the task at 2.5 Hz, and at 10 Hz only with
+    exploration noise held over several steps (``docs/benchmark.md`` has the figures). A
+    rover's navigation layer commands its drive at a few hertz and its motor controllers track
+    the command in between; 2.5 Hz is such a rate. The reference controllers
+    (``heuristic:straight``, ``heuristic:oracle``) run at the env's rate.
 
     **Version History**
 
