@@ -7,6 +7,7 @@ id                                        class                                 
 ``wtim_gym/SinkageEscape-v1``             :class:`.SinkageEscapeV1Env`           170
 ``wtim_gym/SlopeTraversal-v0``            :class:`.SlopeTraversalEnv`            600
 ``wtim_gym/SlopeTraversal-v1``            :class:`.SlopeTraversalV1Env`          600
+``wtim_gym/SlopeTraversal-v2``            :class:`.SlopeTraversalV2Env`          75
 ``wtim_gym/TractionControl-v0``           :class:`.TractionControlEnv`           1000
 ``wtim_gym/TractionControl-v1``           :class:`.TractionControlV1Env`         1200
 ``wtim_gym/HillsideTraversal-v0``         :class:`.HillsideTraversalEnv`         1800
@@ -24,6 +25,7 @@ ENVS: dict[str, tuple[str, int]] = {
     "wtim_gym/SinkageEscape-v1": ("wtim_gym.envs.sinkage_escape:SinkageEscapeV1Env", 170),
     "wtim_gym/SlopeTraversal-v0": ("wtim_gym.envs.slope_traversal:SlopeTraversalEnv", 600),
     "wtim_gym/SlopeTraversal-v1": ("wtim_gym.envs.slope_traversal:SlopeTraversalV1Env", 600),
+    "wtim_gym/SlopeTraversal-v2": ("wtim_gym.envs.slope_traversal:SlopeTraversalV2Env", 75),
     "wtim_gym/TractionControl-v0": ("wtim_gym.envs.traction_control:TractionControlEnv", 1000),
     "wtim_gym/TractionControl-v1": ("wtim_gym.envs.traction_control:TractionControlV1Env",
                                     1200),

@@ -134,23 +134,30 @@ def resolve_soil(value: Any, key: str) -> Soil:
 
 
 def goal_outcome(step: Mapping[str, Any], weights: Mapping[str, float], weight: float, *,
-                 reached: bool, tipped: bool, slid: bool,
-                 stuck: bool) -> tuple[dict[str, float], bool, str | None]:
+                 reached: bool, tipped: bool, slid: bool, stuck: bool,
+                 progress_floor: float | None = None) -> tuple[dict[str, float], bool, str | None]:
     """The goal tasks' outcome and reward terms (SlopeTraversal, HillsideTraversal).
 
     Success: ``reached`` (the goal within its radius), not tipped and not off the terrain
     (``step["off_terrain"]``). A failure, unless a success: tipped, off the terrain, slid back
     or stuck, named in that order of precedence. Terms: ``progress`` = w_progress ×
     ``step["progress"]`` [m], ``energy`` = −w_energy × ``step["energy"]`` [J] / ``weight``
-    (m g [N], over 1 m), ``success`` = w_success, ``fail`` = −w_fail. Returns (terms, success,
-    the failure's name or None)."""
+    (m g [N], over 1 m), ``success`` = w_success, ``fail`` = −w_fail. With ``progress_floor``
+    (a distance [m], the goal radius) the progress counts only down to it: the decrease of
+    max(distance to the goal, ``progress_floor``), so the step that arrives is not paid for
+    the overshoot inside the radius and every success earns the same progress. Returns (terms,
+    success, the failure's name or None)."""
     off = step["off_terrain"]
     success = reached and not tipped and not off
     failed = (tipped or off or slid or stuck) and not success
     failure = ("tipped" if tipped else "off_terrain" if off else "slid_back" if slid
                else "stuck") if failed else None
+    progress = step["progress"]
+    if progress_floor is not None:
+        d = step["goal_dist"]
+        progress = max(d + progress, progress_floor) - max(d, progress_floor)
     terms = {
-        "progress": weights["w_progress"] * step["progress"],
+        "progress": weights["w_progress"] * progress,
         "energy": -weights["w_energy"] * step["energy"] / weight,
         "success": weights["w_success"] if success else 0.0,
         "fail": -weights["w_fail"] if failed else 0.0,

@@ -17,7 +17,7 @@ from wtim_gym.envs.config_checks import (
 )
 from wtim_gym.sim.terrain import Terrain
 
-__all__ = ["SlopeTraversalEnv", "SlopeTraversalV1Env"]
+__all__ = ["SlopeTraversalEnv", "SlopeTraversalV1Env", "SlopeTraversalV2Env"]
 
 
 class SlopeTraversalEnv(RoverEnv):
@@ -77,6 +77,10 @@ class SlopeTraversalEnv(RoverEnv):
     (reals in SoilMemory's ranges, ``compaction`` a bool); ``reward`` a mapping of
     ``w_progress``, ``w_energy``, ``w_success``, ``w_fail`` to reals in [−1e6, 1e6].
     """
+
+    #: Whether the progress term stops counting at ``goal_radius`` (v2) or pays the overshoot
+    #: of the arriving step inside it (v0, v1).
+    progress_stops_at_goal_radius: bool = False
 
     @classmethod
     def default_config(cls) -> dict[str, Any]:
@@ -167,7 +171,8 @@ class SlopeTraversalEnv(RoverEnv):
                  and self._history[-self._window - 1] - d < c["stuck_progress"])
         terms, self._success, self.failure = goal_outcome(
             step, self.config["reward"], self.rover_cfg.mass * sim.gravity,
-            reached=d <= c["goal_radius"], tipped=tipped, slid=slid, stuck=stuck)
+            reached=d <= c["goal_radius"], tipped=tipped, slid=slid, stuck=stuck,
+            progress_floor=c["goal_radius"] if self.progress_stops_at_goal_radius else None)
         return terms, self._success or self.failure is not None
 
     def _info(self, terms: dict[str, float], terminated: bool,
@@ -204,4 +209,48 @@ class SlopeTraversalV1Env(SlopeTraversalEnv):
     def default_config(cls) -> dict[str, Any]:
         cfg = super().default_config()
         cfg.update(TWIST_DRIVE)
+        return cfg
+
+
+class SlopeTraversalV2Env(SlopeTraversalV1Env):
+    """Energy-efficient slope traversal at 2.5 Hz, on a reward that ranks arrivals by their
+    energy (``wtim_gym/SlopeTraversal-v2``).
+
+    The scenario, observation, success, failure modes and config keys of
+    :class:`SlopeTraversalEnv` (its docstring is the specification) and the twist action of
+    :class:`SlopeTraversalV1Env`, with three changes:
+
+    * the agent acts every 0.4 s (``control_rate = 2.5`` Hz, 80 physics steps of 5 ms per env
+      step), as in ``HillsideTraversal-v1``; the limits in seconds are v1's, and the time limit
+      is the same 30 s, ``max_episode_steps = 75``;
+    * the ``progress`` term counts the decrease of max(distance to the goal, ``goal_radius``):
+      the step that arrives is not paid for how far it overshoots into the goal's radius, so
+      every success earns the same w_progress × (start distance − ``goal_radius``);
+    * the reward weights are ``w_progress`` 3, ``w_energy`` 1, ``w_success`` 10, ``w_fail``
+      10 (the hillside's), so that a metre of progress pays for its energy.
+
+    The undiscounted return of a successful episode is therefore a constant less
+    w_energy × E / (m g): among the episodes that arrive it ranks them exactly by their energy
+    per metre, the task's score.
+
+    Why: on v1 every controller that arrives scores within 1 % of the others, and the faster
+    one wins: the overshoot of a fast arrival earns more progress than the energy it costs, and
+    a discount over 20 Hz steps values the success bonus of an early arrival far above the few
+    per cent of energy a slower drive saves (``docs/benchmark.md``).
+
+    **Version History**
+
+    * v2: the control rate 2.5 Hz (``max_episode_steps`` 75), the progress stops at the goal
+      radius, the weights (3, 1, 10, 10).
+    * v1: the twist interface with a slew-rate limit.
+    * v0: per-wheel commands without a slew limit.
+    """
+
+    progress_stops_at_goal_radius = True
+
+    @classmethod
+    def default_config(cls) -> dict[str, Any]:
+        cfg = super().default_config()
+        cfg["control_rate"] = 2.5
+        cfg["reward"] = {"w_progress": 3.0, "w_energy": 1.0, "w_success": 10.0, "w_fail": 10.0}
         return cfg
