@@ -48,6 +48,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {
     "wtim_gym/SinkageEscape-v1": "configs/ppo/sinkage_escape_v1.yaml",
     "wtim_gym/SlopeTraversal-v1": "configs/ppo/slope_traversal_v1.yaml",
+    "wtim_gym/SlopeTraversal-v2": "configs/ppo/slope_traversal_v2.yaml",
     "wtim_gym/TractionControl-v1": "configs/ppo/traction_control_v1.yaml",
     "wtim_gym/SinkageEscape-v0": "configs/ppo/sinkage_escape.yaml",
     "wtim_gym/SlopeTraversal-v0": "configs/ppo/slope_traversal.yaml",

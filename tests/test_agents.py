@@ -194,7 +194,8 @@ PRETRAINED = sorted((ROOT / "agents" / "pretrained").glob("*.zip"))
 @pytest.mark.parametrize("path", PRETRAINED, ids=lambda p: p.stem)
 def test_pretrained_model_loads_and_acts(path):
     """Each shipped model loads with its VecNormalize statistics (the documented command) and
-    drives its env deterministically."""
+    drives its env deterministically, for 25 steps or to the goal (SlopeTraversal-v2's model
+    arrives in 24 steps of 0.4 s)."""
     pytest.importorskip("stable_baselines3")
     from agents.evaluate import SB3Policy, make_env, make_policy, run_episode
 
@@ -206,7 +207,8 @@ def test_pretrained_model_loads_and_acts(path):
     a = run_episode(env, pol, 1000, record=False)
     b = run_episode(env, pol, 1000, record=False)
     env.close()
-    assert a["steps"] == SHORT["max_episode_steps"] and a["return"] == b["return"]
+    assert a["steps"] == SHORT["max_episode_steps"] or a["success"]
+    assert a["return"] == b["return"]
     assert a["distance_made_good"] > 0.05  # it drives towards the goal from the first second
 
 

@@ -45,6 +45,7 @@ REFERENCE_SCORES: dict[str, ReferenceScores] = {
     "wtim_gym/SinkageEscape-v1": ReferenceScores(-0.867, 49.072, "heuristic:slip"),
     "wtim_gym/SlopeTraversal-v0": ReferenceScores(-15.998, 13.308, "heuristic:slip"),
     "wtim_gym/SlopeTraversal-v1": ReferenceScores(-11.436, 13.308, "heuristic:slip"),
+    "wtim_gym/SlopeTraversal-v2": ReferenceScores(-13.954, 24.241, "heuristic:slip"),
     "wtim_gym/TractionControl-v0": ReferenceScores(-62.494, -7.556, "heuristic:slip"),
     "wtim_gym/TractionControl-v1": ReferenceScores(-554.527, 14.664, "heuristic:slip"),
     "wtim_gym/HillsideTraversal-v0": ReferenceScores(-14.737, 19.073, "heuristic:straight"),
