@@ -201,6 +201,8 @@ class SlopeTraversalV1Env(SlopeTraversalEnv):
 
     **Version History**
 
+    * v2 (:class:`SlopeTraversalV2Env`): 2.5 Hz, the progress stops at the goal radius, the
+      weights (3, 1, 10, 10).
     * v1: the twist interface with a slew-rate limit.
     * v0: per-wheel commands without a slew limit.
     """
@@ -230,13 +232,15 @@ class SlopeTraversalV2Env(SlopeTraversalV1Env):
       10 (the hillside's), so that a metre of progress pays for its energy.
 
     The undiscounted return of a successful episode is therefore a constant less
-    w_energy × E / (m g): among the episodes that arrive it ranks them exactly by their energy
-    per metre, the task's score.
+    w_energy × E / (m g): among the episodes that arrive from one start it ranks them exactly by
+    their energy, E [J].
 
     Why: on v1 every controller that arrives scores within 1 % of the others, and the faster
-    one wins: the overshoot of a fast arrival earns more progress than the energy it costs, and
-    a discount over 20 Hz steps values the success bonus of an early arrival far above the few
-    per cent of energy a slower drive saves (``docs/benchmark.md``).
+    one wins. A discount over 20 Hz steps values the success bonus of an early arrival far
+    above the few per cent of energy a slower drive saves; undiscounted, at 2.5 Hz, the
+    arriving step's overshoot into the goal radius, which v1 pays as progress, is worth more
+    than that energy. PPO with γ = 1 learns v2 and spends less energy per metre than the slip
+    controller (``docs/benchmark.md``).
 
     **Version History**
 
