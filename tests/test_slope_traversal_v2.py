@@ -30,20 +30,17 @@ def env():
     e.close()
 
 
-def _terms(env, policy, seed):
-    """Per-step reward terms of one episode, with the start's distance to the goal [m]."""
-    obs, info = env.reset(seed=seed)
+def _episode(env, policy, seed):
+    """One episode through :func:`agents.rollout.run_episode`: the start's distance to the goal
+    [m] (the final distance plus the distance made good), each step's reward terms, and the
+    episode's metrics."""
+    steps = []
+    res = run_episode(env, policy, seed, record=False, on_step=lambda info: steps.append(
+        {k: v for k, v in info.items() if k.startswith("reward_")}))
     u = env.unwrapped
     x, y, _ = u.sim.base_position()
-    d0 = math.hypot(u.goal[0] - x, u.goal[1] - y)
-    policy.reset()
-    steps, done = [], False
-    while not done:
-        obs, r, term, trunc, info = env.step(policy.act(obs, info))
-        steps.append({"reward": r, **{k: v for k, v in info.items() if k.startswith("reward_")},
-                      "terminated": term})
-        done = term or trunc
-    return d0, steps, info
+    d0 = res["distance_made_good"] + math.hypot(u.goal[0] - x, u.goal[1] - y)
+    return d0, steps, res
 
 
 def test_v2_is_v1_at_two_and_a_half_hertz_with_the_progress_floored():
@@ -57,9 +54,9 @@ def test_v2_is_v1_at_two_and_a_half_hertz_with_the_progress_floored():
     assert v2.spec.max_episode_steps / 2.5 == gym.spec(V1).max_episode_steps / 20.0 == 30.0
     assert v2.observation_space == v1.observation_space
     assert v2.action_space == v1.action_space
-    _, s2, i2 = _terms(v2, make_policy("naive", v2), 7)
-    _, s1, i1 = _terms(v1, make_policy("naive", v1), 7)
-    assert len(s1) == len(s2) and s2[-1]["terminated"] and i2["is_success"] and i1["is_success"]
+    _, s2, r2 = _episode(v2, make_policy("naive", v2), 7)
+    _, s1, r1 = _episode(v1, make_policy("naive", v1), 7)
+    assert len(s1) == len(s2) and r2["success"] and r1["success"]  # a success terminates
     for a, b in zip(s2[:-1], s1[:-1], strict=True):
         assert a == b
     assert s2[-1]["reward_energy"] == s1[-1]["reward_energy"]
@@ -74,14 +71,13 @@ def test_v2_is_v1_at_two_and_a_half_hertz_with_the_progress_floored():
 def test_an_arrival_returns_a_constant_less_its_energy(env, name, kw):
     """Each success earns w_progress × (start distance − goal radius) of progress, whatever its
     speed, so its return is that + w_success − E / (m g)."""
-    d0, steps, info = _terms(env, make_policy(name, env, **kw), 3000)
+    d0, steps, res = _episode(env, make_policy(name, env, **kw), 3000)
     u = env.unwrapped
-    assert info["is_success"]
+    assert res["success"]
     progress = sum(s["reward_progress"] for s in steps)
     assert progress == pytest.approx(3.0 * (d0 - u.config["goal_radius"]), rel=1e-9)
     weight = u.rover_cfg.mass * u.sim.gravity
-    ret = sum(s["reward"] for s in steps)
-    assert ret == pytest.approx(progress + 10.0 - info["energy"] / weight, rel=1e-9)
+    assert res["return"] == pytest.approx(progress + 10.0 - res["energy"] / weight, rel=1e-9)
 
 
 def test_the_ladder_random_fails_and_slip_control_saves_energy(env):
