@@ -28,10 +28,12 @@ arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 
 ``--vec-env batched --n-workers 2`` steps the envs in two worker processes, several envs
 each (``agents.vec_env.BatchedSubprocVecEnv``): the fastest on a 2-core machine
 (``benchmarks/bench_training.py``). The run is the same as with the default ``dummy``: the envs,
-their seeds and the order of their steps do not change. ``--pin-workers`` binds each worker
-to one core; with ``--n-envs 32 --hp n_steps=64`` (the config's 2,048 samples per update in
-32 envs) it is the fastest setting measured on 2 cores (docs/benchmark.md, "Training
-throughput").
+their seeds and the order of their steps do not change. ``--step-in-main`` lets the main
+process step the first slice itself, so that ``--n-workers 2`` starts one worker process and
+two processes share the two cores; ``--pin-workers`` binds each worker process to one core.
+``--n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --step-in-main`` (the config's
+2,048 samples per update in 32 envs) is the fastest setting measured on 2 cores
+(docs/benchmark.md, "Training throughput").
 
 Evaluate a result with ``python -m agents.evaluate --env ... --policy <out>/final_model.zip``.
 """
@@ -246,13 +248,15 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
           eval_episodes: int = 5,
           eval_seed: int = 10_000, checkpoint_freq: int = 25_000, progress_bar: bool = True,
           overrides: dict[str, Any] | None = None, verbose: int = 0,
-          algo: str = "ppo", pin_workers: bool = False) -> dict[str, Any]:
+          algo: str = "ppo", pin_workers: bool = False,
+          step_in_main: bool = False) -> dict[str, Any]:
     """Train PPO (``algo="ppo"``) or SAC (``"sac"``); returns the summary written to
     ``<out>/train_summary.json``.
 
     ``config`` is a YAML path (rl_zoo3 format) or an already-loaded hyperparameter dict;
     ``overrides`` updates the hyperparameters (e.g. ``{"n_steps": 64}``). ``eval_freq`` and
-    ``checkpoint_freq`` count total env steps (all envs); 0 disables them.
+    ``checkpoint_freq`` count total env steps (all envs); 0 disables them. ``pin_workers``
+    and ``step_in_main`` (``vec_env="batched"`` only) are ``BatchedSubprocVecEnv``'s.
     """
     import torch
     from stable_baselines3 import PPO, SAC
@@ -267,6 +271,9 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         raise ValueError(f"vec_env = {vec_env!r} is invalid: must be one of {', '.join(VEC_ENVS)}")
     if pin_workers and vec_env != "batched":
         raise ValueError(f"pin_workers = True is invalid with vec_env = {vec_env!r}: it needs "
+                         "vec_env = 'batched'")
+    if step_in_main and vec_env != "batched":
+        raise ValueError(f"step_in_main = True is invalid with vec_env = {vec_env!r}: it needs "
                          "vec_env = 'batched'")
     algo_cls = {"ppo": PPO, "sac": SAC}[algo]
     torch.set_num_threads(1)
@@ -289,7 +296,8 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         from agents.vec_env import BatchedSubprocVecEnv
 
         n_workers = int(n_workers or min(os.cpu_count() or 1, n_envs))
-        venv = BatchedSubprocVecEnv(fns, n_workers, pin_workers=pin_workers)
+        venv = BatchedSubprocVecEnv(fns, n_workers, pin_workers=pin_workers,
+                                    step_in_main=step_in_main)
     else:
         venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
     venv.seed(seed)
@@ -302,7 +310,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     meta = {"env_id": env_id, "algo": algo, "seed": seed, "total_timesteps": steps,
             "n_envs": n_envs,
             "vec_env": vec_env, "n_workers": n_workers if vec_env == "batched" else None,
-            "pin_workers": bool(pin_workers),
+            "pin_workers": bool(pin_workers), "step_in_main": bool(step_in_main),
             "hyperparams": jsonable(_jsonable_hp(raw)),
             "config": str(config) if not isinstance(config, dict) else None,
             "argv": sys.argv, "git_commit": git_commit(),
@@ -373,6 +381,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="worker processes of --vec-env batched (default: min(cores, n_envs))")
     ap.add_argument("--pin-workers", action="store_true",
                     help="bind each worker of --vec-env batched to one core (Linux)")
+    ap.add_argument("--step-in-main", action="store_true",
+                    help="--vec-env batched: the main process steps the first of the "
+                         "--n-workers slices itself (one worker process fewer)")
     ap.add_argument("--out", required=True, help="output folder")
     ap.add_argument("--eval-freq", type=non_negative_int, default=10_000, help="env steps; 0 = off")
     ap.add_argument("--eval-episodes", type=positive_int, default=5)
@@ -400,7 +411,8 @@ def _run(ap: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     eval_episodes=args.eval_episodes, eval_seed=args.eval_seed,
                     checkpoint_freq=args.checkpoint_freq,
                     progress_bar=not args.no_progress_bar, overrides=overrides,
-                    verbose=args.verbose, algo=args.algo, pin_workers=args.pin_workers)
+                    verbose=args.verbose, algo=args.algo, pin_workers=args.pin_workers,
+                    step_in_main=args.step_in_main)
     print(json.dumps(jsonable(summary), indent=1))
     return 0
 

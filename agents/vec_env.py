@@ -30,6 +30,15 @@ main process runs, which pays on a machine with as many cores as workers (docs/b
 "Training throughput", has the measured gain). It is off by default: two trainings pinned on
 the same machine share the same first cores. ``worker_cores()`` reports each worker's cores.
 
+``step_in_main=True`` makes the main process the first of the ``n_workers``: it steps the first
+slice itself while the worker processes step theirs, and only ``n_workers - 1`` processes are
+started. With one worker per core there are then as many busy processes as cores, instead of
+the workers plus a main process that competes with them, and one message (with its pickling)
+per vector step fewer. It is the faster choice on 2 cores (docs/benchmark.md, "Training
+throughput"). The main slice's envs live in the main process, as ``DummyVecEnv``'s do; the
+semantics above are unchanged. Pinning binds the worker processes only (worker ``k`` >= 1 to
+the ``k``-th core); the main process is left alone.
+
 Only ``Box`` observation spaces are supported (every wtim_gym env has one); another space is
 rejected with an error that names it. An exception in a worker is re-raised in the main
 process, with the worker's traceback as its message.
@@ -89,10 +98,45 @@ def pinning_cores(n_workers: int) -> list[int]:
     return [cores[k % len(cores)] for k in range(n_workers)]
 
 
-def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper,
-            core: int | None = None) -> None:
+def _handle(envs: list[gym.Env], cmd: str, data: Any) -> Any:
+    """Run one command on a worker's envs and return its answer (``close`` is the caller's)."""
     from stable_baselines3.common.env_util import is_wrapped
 
+    if cmd == "step":
+        results = [_step_one(env, a) for env, a in zip(envs, data, strict=True)]
+        obs, rews, dones, infos, reset_infos = zip(*results, strict=True)
+        return (np.stack(obs), np.asarray(rews, dtype=np.float32),
+                np.asarray(dones, dtype=bool), list(infos), list(reset_infos))
+    if cmd == "reset":
+        pairs = [env.reset(seed=s, **({"options": o} if o else {}))
+                 for env, (s, o) in zip(envs, data, strict=True)]
+        return np.stack([p[0] for p in pairs]), [p[1] for p in pairs]
+    if cmd == "get_attr":
+        return [envs[i].get_wrapper_attr(data[1]) for i in data[0]]
+    if cmd == "has_attr":
+        try:
+            envs[0].get_wrapper_attr(data)
+        except AttributeError:
+            return False
+        return True
+    if cmd == "set_attr":
+        for i in data[0]:
+            setattr(envs[i], data[1], data[2])
+        return None
+    if cmd == "env_method":
+        idx, name, args, kwargs = data
+        return [envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in idx]
+    if cmd == "is_wrapped":
+        return [is_wrapped(envs[i], data[1]) for i in data[0]]
+    if cmd == "cores":
+        return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    if cmd == "render":
+        return [env.render() for env in envs]
+    raise ValueError(f"unknown worker command {cmd!r}")
+
+
+def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper,
+            core: int | None = None) -> None:
     parent_remote.close()
     envs: list[gym.Env] = []
     try:
@@ -109,49 +153,49 @@ def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper,
             cmd, data = remote.recv()
         except (EOFError, KeyboardInterrupt):
             break
+        if cmd == "close":
+            for env in envs:
+                env.close()
+            remote.send(("ok", None))
+            remote.close()
+            break
         try:
-            if cmd == "step":
-                results = [_step_one(env, a) for env, a in zip(envs, data, strict=True)]
-                obs, rews, dones, infos, reset_infos = zip(*results, strict=True)
-                out: Any = (np.stack(obs), np.asarray(rews, dtype=np.float32),
-                            np.asarray(dones, dtype=bool), list(infos), list(reset_infos))
-            elif cmd == "reset":
-                pairs = [env.reset(seed=s, **({"options": o} if o else {}))
-                         for env, (s, o) in zip(envs, data, strict=True)]
-                out = (np.stack([p[0] for p in pairs]), [p[1] for p in pairs])
-            elif cmd == "get_attr":
-                out = [envs[i].get_wrapper_attr(data[1]) for i in data[0]]
-            elif cmd == "has_attr":
-                out = True
-                try:
-                    envs[0].get_wrapper_attr(data)
-                except AttributeError:
-                    out = False
-            elif cmd == "set_attr":
-                for i in data[0]:
-                    setattr(envs[i], data[1], data[2])
-                out = None
-            elif cmd == "env_method":
-                idx, name, args, kwargs = data
-                out = [envs[i].get_wrapper_attr(name)(*args, **kwargs) for i in idx]
-            elif cmd == "is_wrapped":
-                out = [is_wrapped(envs[i], data[1]) for i in data[0]]
-            elif cmd == "cores":
-                out = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") \
-                    else None
-            elif cmd == "render":
-                out = [env.render() for env in envs]
-            elif cmd == "close":
-                for env in envs:
-                    env.close()
-                remote.send(("ok", None))
-                remote.close()
-                break
-            else:
-                raise ValueError(f"unknown worker command {cmd!r}")
-            remote.send(("ok", out))
+            remote.send(("ok", _handle(envs, cmd, data)))
         except Exception:  # noqa: BLE001 - reported to the main process
             remote.send(("error", traceback.format_exc()))
+
+
+class _MainSlice:
+    """The slice of envs the main process steps itself, behind a pipe's ``send``/``recv``:
+    ``send`` queues a command and ``recv`` runs it, so that the main process steps its own envs
+    while it waits for the workers, and one messaging code serves both kinds of slice."""
+
+    def __init__(self, fns: Sequence[Callable[[], gym.Env]]) -> None:
+        self.envs: list[gym.Env] = []
+        self._queue: list[tuple[str, Any]] = []
+        try:
+            self.envs = [fn() for fn in fns]
+            first = self.envs[0]
+            self._answers = [("ok", (first.observation_space, first.action_space,
+                                     first.metadata, first.render_mode))]
+        except Exception:  # noqa: BLE001 - raised by _gather, as a worker's
+            self._answers = [("error", traceback.format_exc())]
+
+    def send(self, message: tuple[str, Any]) -> None:
+        self._queue.append(message)
+
+    def recv(self) -> tuple[str, Any]:
+        if self._answers:
+            return self._answers.pop(0)
+        cmd, data = self._queue.pop(0)
+        if cmd == "close":
+            for env in self.envs:
+                env.close()
+            return "ok", None
+        try:
+            return "ok", _handle(self.envs, cmd, data)
+        except Exception:  # noqa: BLE001 - raised by _gather, as a worker's
+            return "error", traceback.format_exc()
 
 
 class BatchedSubprocVecEnv(VecEnv):
@@ -161,12 +205,14 @@ class BatchedSubprocVecEnv(VecEnv):
     work). ``n_workers``: number of worker processes, in [1, len(env_fns)]; one per core is
     the intended use. ``start_method``: a ``multiprocessing`` start method; default
     ``"forkserver"`` where available, else ``"spawn"`` (both safe with torch threads).
-    ``pin_workers``: bind each worker to one core (the module's docstring says which, and
-    when it pays).
+    ``pin_workers``: bind each worker process to one core (the module's docstring says which,
+    and when it pays). ``step_in_main``: the main process steps the first slice itself, so
+    ``n_workers - 1`` processes are started (the module's docstring says when it pays).
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int = 2,
-                 start_method: str | None = None, pin_workers: bool = False) -> None:
+                 start_method: str | None = None, pin_workers: bool = False,
+                 step_in_main: bool = False) -> None:
         if len(env_fns) == 0:
             raise ValueError("env_fns is empty: BatchedSubprocVecEnv needs at least one env")
         self.slices = split_evenly(len(env_fns), int(n_workers))
@@ -176,9 +222,12 @@ class BatchedSubprocVecEnv(VecEnv):
             start_method = ("forkserver" if "forkserver" in mp.get_all_start_methods()
                             else "spawn")
         ctx = mp.get_context(start_method)
-        self.remotes, self.processes = [], []
+        self.remotes: list[Any] = []  # pipes to the workers, or the main slice (_MainSlice)
+        self.processes: list[Any] = []  # their processes (None for the main slice)
         self.closed = False
-        for sl, core in zip(self.slices, cores, strict=True):
+        for k, (sl, core) in enumerate(zip(self.slices, cores, strict=True)):
+            if k == 0 and step_in_main:  # built below, once the workers build theirs
+                continue
             remote, work_remote = ctx.Pipe()
             fns = CloudpickleWrapper([env_fns[i] for i in sl])
             proc = ctx.Process(target=_worker, args=(work_remote, remote, fns, core),
@@ -187,6 +236,9 @@ class BatchedSubprocVecEnv(VecEnv):
             work_remote.close()
             self.remotes.append(remote)
             self.processes.append(proc)
+        if step_in_main:
+            self.remotes.insert(0, _MainSlice([env_fns[i] for i in self.slices[0]]))
+            self.processes.insert(0, None)
         first = self._gather()
         observation_space, action_space, metadata, render_mode = first[0]
         if not isinstance(observation_space, gym.spaces.Box):
@@ -232,8 +284,8 @@ class BatchedSubprocVecEnv(VecEnv):
         self.waiting = True
 
     def step_wait(self) -> VecEnvStepReturn:
+        self.waiting = False  # _gather reads every answer, even when it raises a worker's error
         results = self._gather()
-        self.waiting = False
         obs = np.concatenate([r[0] for r in results])
         rews = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
@@ -259,14 +311,15 @@ class BatchedSubprocVecEnv(VecEnv):
             for remote in self.remotes:
                 remote.recv()
         for remote, proc in zip(self.remotes, self.processes, strict=True):
-            if proc.is_alive():
+            if proc is None or proc.is_alive():
                 try:
                     remote.send(("close", None))
                     remote.recv()
                 except (BrokenPipeError, EOFError):
                     pass
         for proc in self.processes:
-            proc.join(timeout=10)
+            if proc is not None:
+                proc.join(timeout=10)
         self.closed = True
 
     def get_images(self) -> Sequence[np.ndarray | None]:

@@ -1,7 +1,8 @@
 """PPO training throughput beside the plain environment's own speed, in one run (issue 17).
 
 Run:  python benchmarks/bench_training.py [--env wtim_gym/SinkageEscape-v1] [--steps 40960]
-      [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin] [--repeats 1]
+      [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin
+       batched:32:2:main] [--repeats 1]
 
 Prints, for one environment with its default settings:
 
@@ -16,7 +17,9 @@ Prints, for one environment with its default settings:
   thread) in each vectorisation of ``--variants``: ``dummy:N`` (``DummyVecEnv``, N envs in
   this process), ``subproc:N`` (SB3's ``SubprocVecEnv``, one process per env) and
   ``batched:N:W`` (``agents.vec_env.BatchedSubprocVecEnv``, N envs in W worker processes)
-  and ``batched:N:W:pin`` (the same with each worker bound to one core, ``--pin-workers``).
+  with the suffixes ``:pin`` (each worker process bound to one core, ``--pin-workers``) and
+  ``:main`` (the main process steps the first of the W slices itself, ``--step-in-main``),
+  alone or both (``batched:N:W:pin:main``).
   Every row keeps the config's samples per update (its ``n_envs × n_steps``, 8 × 256 = 2048
   for SinkageEscape-v1): with N envs, ``n_steps`` = 2048 / N, so that every row trains the same
   algorithm and only the parallelism differs (N must divide it). Training steps/s = env steps /
@@ -102,7 +105,8 @@ def samples_per_update(env_id: str) -> int:
 
 
 def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int, n_steps: int,
-                 n_workers: int | None = None, pin_workers: bool = False) -> float:
+                 n_workers: int | None = None, pin_workers: bool = False,
+                 step_in_main: bool = False) -> float:
     """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints), with
     ``n_steps`` per env and update."""
     from agents.train import train
@@ -111,24 +115,30 @@ def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int, n_steps: in
         summary = train(env_id, ROOT / CONFIGS[env_id], out, seed=0, total_timesteps=steps,
                         n_envs=n_envs, vec_env=vec_env, n_workers=n_workers, eval_freq=0,
                         checkpoint_freq=0, progress_bar=False,
-                        overrides={"n_steps": n_steps}, pin_workers=pin_workers)
+                        overrides={"n_steps": n_steps}, pin_workers=pin_workers,
+                        step_in_main=step_in_main)
     return float(summary["steps_per_s"])
 
 
-def _variant(text: str) -> tuple[str, int, int | None, bool]:
-    """``dummy:N``, ``subproc:N``, ``batched:N:W`` or ``batched:N:W:pin`` → (vec_env, N, W,
-    pinned)."""
+SUFFIXES = ("pin", "main")
+
+
+def _variant(text: str) -> tuple[str, int, int | None, bool, bool]:
+    """``dummy:N``, ``subproc:N`` or ``batched:N:W`` with the optional suffixes ``:pin`` and
+    ``:main`` → (vec_env, N, W, pinned, stepped in main)."""
     parts = text.split(":")
-    pin = len(parts) == 4 and parts[0] == "batched" and parts[3] == "pin"
-    nums = parts[1:3] if pin else parts[1:]
-    ok = (len(parts) == 2 and parts[0] in ("dummy", "subproc")) or (
-        len(parts) == 3 and parts[0] == "batched") or pin
+    flags = parts[3:] if parts[0] == "batched" else []
+    nums = parts[1:3] if parts[0] == "batched" else parts[1:]
+    ok = ((len(parts) == 2 and parts[0] in ("dummy", "subproc"))
+          or (parts[0] == "batched" and len(parts) >= 3 and len(set(flags)) == len(flags)
+              and set(flags) <= set(SUFFIXES)))
     if not ok or not all(p.isdigit() and int(p) >= 1 for p in nums) or (
             len(nums) == 2 and int(nums[1]) > int(nums[0])):
         raise argparse.ArgumentTypeError(
-            f"{text!r}: must be dummy:N, subproc:N, batched:N:W or batched:N:W:pin "
-            "(1 <= W <= N)")
-    return parts[0], int(nums[0]), int(nums[1]) if len(nums) == 2 else None, pin
+            f"{text!r}: must be dummy:N, subproc:N or batched:N:W, the last optionally with "
+            ":pin and/or :main (1 <= W <= N)")
+    return (parts[0], int(nums[0]), int(nums[1]) if len(nums) == 2 else None, "pin" in flags,
+            "main" in flags)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -136,11 +146,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--env", default="wtim_gym/SinkageEscape-v1", choices=sorted(CONFIGS))
     ap.add_argument("--steps", type=int, default=40_960, help="env steps per measurement")
     ap.add_argument("--variants", nargs="+", type=_variant,
-                    default=[("dummy", 8, None, False), ("subproc", 8, None, False),
-                             ("batched", 8, 2, False), ("batched", 32, 2, False),
-                             ("batched", 32, 2, True)],
+                    default=[("dummy", 8, None, False, False),
+                             ("subproc", 8, None, False, False),
+                             ("batched", 8, 2, False, False), ("batched", 32, 2, False, False),
+                             ("batched", 32, 2, True, False), ("batched", 32, 2, False, True)],
                     help="vectorisations to train with: dummy:N, subproc:N, batched:N:W, "
-                         "batched:N:W:pin")
+                         "batched:N:W:pin, batched:N:W:main, batched:N:W:pin:main")
     ap.add_argument("--repeats", type=int, default=1,
                     help="rounds of every row (the env alone first in each); > 1 prints the "
                          "median and range of each row over the rounds")
@@ -154,7 +165,7 @@ def main(argv: list[str] | None = None) -> None:
         print(env_alone(args.env, args.steps, args.alone_seed))
         return
     total = samples_per_update(args.env)
-    for _, n, _, _ in args.variants:  # refuse a bad variant before measuring anything
+    for _, n, *_ in args.variants:  # refuse a bad variant before measuring anything
         if total % n:
             ap.error(f"--variants: {n} envs do not divide {args.env}'s {total} samples per update")
     names, speeds, ratios = [], [], []  # speeds[r][i]: round r, row i
@@ -165,11 +176,12 @@ def main(argv: list[str] | None = None) -> None:
         if cores > 1:
             rows.append((f"env alone x {cores} processes (summed)",
                          env_alone_parallel(args.env, args.steps, cores)))
-        for vec_env, n, w, pin in args.variants:
+        for vec_env, n, w, pin, in_main in args.variants:
             name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
-                    + (" pinned" if pin else "") + f", n_steps {total // n}")
+                    + (" pinned" if pin else "") + (", 1st in main" if in_main else "")
+                    + f", n_steps {total // n}")
             rows.append((name, ppo_training(args.env, args.steps, vec_env, n, total // n, w,
-                                            pin)))
+                                            pin, in_main)))
         names = [name for name, _ in rows]
         speeds.append([v for _, v in rows])
         ratios.append([v / alone for _, v in rows])

@@ -110,12 +110,13 @@ def test_bench_bullet_loop_runs_both_loops_on_the_same_motion(monkeypatch, capsy
 def test_bench_training_runs(capsys):
     pytest.importorskip("stable_baselines3")
     mod = _load("bench_training")
-    mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2:pin"])
+    mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2:pin", "batched:2:2:main"])
     out = capsys.readouterr().out
     assert "env alone" in out and "PPO, dummy x 2" in out
-    assert "batched x 2 in 2 workers pinned" in out
+    assert "batched x 2 in 2 workers pinned, n_steps" in out
+    assert "batched x 2 in 2 workers, 1st in main, n_steps" in out
     # every row trains with the config's 8 x 256 samples per update, shared by its envs
-    assert out.count("n_steps 1024") == 2, out
+    assert out.count("n_steps 1024") == 3, out
 
 
 def test_bench_training_repeats_report_each_rows_median_and_range(capsys):
@@ -134,6 +135,10 @@ def test_bench_training_refuses_a_variant_that_splits_an_update_unevenly(capsys)
     with pytest.raises(SystemExit):
         mod.main(["--steps", "64", "--variants", "batched:24:2"])
     assert "24 envs do not divide" in capsys.readouterr().err
+    for bad in ("batched:2:2:fast", "batched:2:2:pin:pin", "dummy:2:main"):
+        with pytest.raises(SystemExit):
+            mod.main(["--steps", "64", "--variants", bad])
+        assert "optionally with :pin and/or :main" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         mod.main(["--steps", "64", "--repeats", "0"])
     assert "--repeats = 0 is invalid: must be >= 1" in capsys.readouterr().err

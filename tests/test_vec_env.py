@@ -44,11 +44,14 @@ CROSS_PROCESS = pytest.mark.cross_process(
 
 
 @CROSS_PROCESS
-def test_batched_steps_are_dummy_vec_env_steps():
+@pytest.mark.parametrize("step_in_main", [False, True], ids=["workers", "step_in_main"])
+def test_batched_steps_are_dummy_vec_env_steps(step_in_main):
     """Same seeds and actions: the same observations, rewards, dones and infos, step by step,
-    through auto-resets (episodes of 7 steps) and a re-seeded reset."""
+    through auto-resets (episodes of 7 steps) and a re-seeded reset; also with the main
+    process stepping the first slice."""
     n, steps = 5, 16
-    dummy, batched = DummyVecEnv(_fns(n)), BatchedSubprocVecEnv(_fns(n), n_workers=2)
+    dummy = DummyVecEnv(_fns(n))
+    batched = BatchedSubprocVecEnv(_fns(n), n_workers=2, step_in_main=step_in_main)
     try:
         assert batched.num_envs == n
         assert batched.observation_space == dummy.observation_space
@@ -70,7 +73,7 @@ def test_batched_steps_are_dummy_vec_env_steps():
                 np.testing.assert_array_equal(db, dd)
                 assert rb.dtype == rd.dtype and db.dtype == dd.dtype
                 for x, y in zip(ib, idd, strict=True):
-                    assert set(x) == set(y)
+                    assert list(x) == list(y)  # the same keys, in the same order
                     assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
                     if "terminal_observation" in y:
                         np.testing.assert_array_equal(x["terminal_observation"],
@@ -83,8 +86,9 @@ def test_batched_steps_are_dummy_vec_env_steps():
         batched.close()
 
 
-def test_attribute_access_reaches_the_right_envs():
-    venv = BatchedSubprocVecEnv(_fns(3), n_workers=2)
+@pytest.mark.parametrize("step_in_main", [False, True], ids=["workers", "step_in_main"])
+def test_attribute_access_reaches_the_right_envs(step_in_main):
+    venv = BatchedSubprocVecEnv(_fns(3), n_workers=2, step_in_main=step_in_main)
     try:
         venv.seed(5)
         venv.reset()
@@ -103,19 +107,30 @@ def test_attribute_access_reaches_the_right_envs():
     venv.close()  # idempotent
 
 
-def test_a_worker_error_is_raised_in_the_main_process():
+@pytest.mark.parametrize("step_in_main", [False, True], ids=["workers", "step_in_main"])
+def test_a_worker_error_is_raised_in_the_main_process(step_in_main):
+    """An error in a worker, or in the main process's own slice, is the same RuntimeError with
+    the env's traceback, and leaves the vec env usable."""
     bad = [make_env_fn(ENV_ID, {"trap_ranges": {"trap_length": [1.0, 0.5]}}, None, ())]
-    with pytest.raises(RuntimeError, match="worker failed"):
-        BatchedSubprocVecEnv(bad, n_workers=1)
-    venv = BatchedSubprocVecEnv(_fns(2), n_workers=2)
+    with pytest.raises(RuntimeError, match="worker failed(.|\n)*trap_length"):
+        BatchedSubprocVecEnv(bad, n_workers=1, step_in_main=step_in_main)
+    venv = BatchedSubprocVecEnv(_fns(2), n_workers=2, step_in_main=step_in_main)
     try:
         venv.reset()
-        with pytest.raises(RuntimeError, match="no_such_method"):
-            venv.env_method("no_such_method")
+        for i in (0, 1):  # the first slice (the main process's with step_in_main), the second
+            with pytest.raises(RuntimeError, match="no_such_method"):
+                venv.env_method("no_such_method", indices=[i])
+        with pytest.raises(RuntimeError, match="action must be finite"):
+            venv.step(np.array([[0.0, 0.0], [np.nan, 0.0]], np.float32))
+        with pytest.raises(RuntimeError, match="action must be finite"):
+            venv.step(np.array([[np.nan, 0.0], [0.0, 0.0]], np.float32))
         ob, *_ = venv.step(np.zeros((2, 2), np.float32))  # still usable afterwards
         assert ob.shape == (2, *venv.observation_space.shape)
+        with pytest.raises(RuntimeError, match="action must be finite"):
+            venv.step(np.full((2, 2), np.nan, np.float32))
+        assert not venv.waiting  # so close() does not wait for answers already read
     finally:
-        venv.close()
+        venv.close()  # returns at once after a failed step: its answers have all been read
 
 
 @CROSS_PROCESS
@@ -133,12 +148,13 @@ def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
     hp = load_hyperparams(root / "configs" / "ppo" / "sinkage_escape_v1.yaml", ENV_ID)
     hp.update(n_steps=32, batch_size=64, n_epochs=2, n_envs=4, env_kwargs={"max_episode_steps": 20})
     params = {}
-    kinds = [("dummy", False), ("batched", False)] + ([("batched", True)] if PINNABLE else [])
-    for kind, pin in kinds:
-        name = kind + ("_pinned" if pin else "")
+    kinds = [("dummy", False, False), ("batched", False, False), ("batched", False, True)]
+    kinds += [("batched", True, False)] if PINNABLE else []
+    for kind, pin, in_main in kinds:
+        name = kind + ("_pinned" if pin else "") + ("_in_main" if in_main else "")
         summary = train(ENV_ID, hp, tmp_path / name, seed=3, total_timesteps=256, vec_env=kind,
                         n_workers=2, eval_freq=0, checkpoint_freq=0, progress_bar=False,
-                        pin_workers=pin)
+                        pin_workers=pin, step_in_main=in_main)
         assert summary["timesteps"] == 256
         params[name] = PPO.load(tmp_path / name / "final_model.zip").policy.state_dict()
     for name in params:
@@ -148,6 +164,8 @@ def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
         train(ENV_ID, hp, tmp_path / "x", vec_env="threads")
     with pytest.raises(ValueError, match="pin_workers = True is invalid with vec_env = 'dummy'"):
         train(ENV_ID, hp, tmp_path / "y", vec_env="dummy", pin_workers=True)
+    with pytest.raises(ValueError, match="step_in_main = True is invalid with vec_env = 'subproc'"):
+        train(ENV_ID, hp, tmp_path / "z", vec_env="subproc", step_in_main=True)
 
 
 @pytest.mark.skipif(not PINNABLE, reason="pinning needs os.sched_setaffinity (Linux)")
