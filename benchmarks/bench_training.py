@@ -28,7 +28,8 @@ Prints, for one environment with its default settings:
 
 The machine is shared and noisy; compare the ratios of one round. ``--repeats R`` measures every
 row R times, round by round (env alone first), and prints each row's median and range of
-steps/s and of its ratio to the same round's env alone. Timing only: nothing is asserted.
+steps/s and of its ratio to the same round's env alone, then every round's figures (to pair two
+rows round by round). Timing only: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -195,9 +196,15 @@ def main(argv: list[str] | None = None) -> None:
     # figure to compare; the range shows how far a row moves from round to round
     v, q = np.array(speeds), np.array(ratios)
     print(f"{'':56s} {'env steps/s: median (range)':>28s} {'/ env alone: median (range)':>28s}")
+    width = max(56, *map(len, names))
     for i, name in enumerate(names):
-        print(f"{name:56s} {np.median(v[:, i]):10.0f} ({v[:, i].min():5.0f}-{v[:, i].max():5.0f})"
-              f" {np.median(q[:, i]):14.2f} ({q[:, i].min():4.2f}-{q[:, i].max():4.2f})")
+        print(f"{name:{width}s} {np.median(v[:, i]):10.0f} ({v[:, i].min():5.0f}-"
+              f"{v[:, i].max():5.0f}) {np.median(q[:, i]):14.2f} ({q[:, i].min():4.2f}-"
+              f"{q[:, i].max():4.2f})")
+    # each round's figures, so that two rows can be compared round by round (paired)
+    print("\nenv steps/s per round (rows in the order above):")
+    for r, row in enumerate(speeds):
+        print(f"round {r + 1}: " + " ".join(f"{x:6.0f}" for x in row))
 
 
 if __name__ == "__main__":

@@ -127,6 +127,11 @@ def test_bench_training_repeats_report_each_rows_median_and_range(capsys):
     assert "2 round(s)" in out and "median (range)" in out
     row = [ln for ln in out.splitlines() if ln.startswith("env alone (1 process")][0]
     assert row.split()[-2:] == ["1.00", "(1.00-1.00)"]  # each round's own reference
+    rounds = [ln.split() for ln in out.splitlines() if ln.startswith("round ")]
+    assert [r[:2] for r in rounds] == [["round", "1:"], ["round", "2:"]]
+    import os
+    rows = 3 if (os.cpu_count() or 1) > 1 else 2  # env alone (x cores where > 1), PPO
+    assert all(len(r) == 2 + rows for r in rounds)
 
 
 def test_bench_training_refuses_a_variant_that_splits_an_update_unevenly(capsys):
