@@ -31,8 +31,8 @@ each (``agents.vec_env.BatchedSubprocVecEnv``): the fastest on a 2-core machine
 their seeds and the order of their steps do not change. ``--step-in-main`` lets the main
 process step the first slice itself, so that ``--n-workers 2`` starts one worker process and
 two processes share the two cores; ``--pin-workers`` binds each worker process to one core.
-``--n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --step-in-main`` (the config's
-2,048 samples per update in 32 envs) is the fastest setting measured on 2 cores
+``--n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --step-in-main --pin-workers``
+(the config's 2,048 samples per update in 32 envs) is the fastest setting measured on 2 cores
 (docs/benchmark.md, "Training throughput").
 
 Evaluate a result with ``python -m agents.evaluate --env ... --policy <out>/final_model.zip``.

@@ -175,9 +175,12 @@ def test_pinned_workers_each_run_on_one_core_of_this_process():
     assert pinning_cores(n_workers) == [cores[k % len(cores)] for k in range(n_workers)]
     venv = BatchedSubprocVecEnv(_fns(3), n_workers=n_workers, pin_workers=True)
     free = BatchedSubprocVecEnv(_fns(2), n_workers=2)
+    in_main = BatchedSubprocVecEnv(_fns(2), n_workers=2, pin_workers=True, step_in_main=True)
     try:
         assert venv.worker_cores() == [[c] for c in pinning_cores(n_workers)]
         assert free.worker_cores() == [cores, cores]  # unpinned: this process's cores
+        # the first slice is this process's own, unpinned; the worker process is pinned
+        assert in_main.worker_cores() == [cores, [pinning_cores(2)[1]]]
         assert sorted(os.sched_getaffinity(0)) == cores  # the main process is left alone
         venv.reset()
         ob, *_ = venv.step(np.zeros((3, 2), np.float32))
@@ -185,3 +188,4 @@ def test_pinned_workers_each_run_on_one_core_of_this_process():
     finally:
         venv.close()
         free.close()
+        in_main.close()

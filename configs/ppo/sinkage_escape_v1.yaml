@@ -7,7 +7,7 @@
 # 5 epochs of minibatches of 256 (cheaper updates than SB3's 10 x 64), a learning rate decaying
 # linearly to 0, observation + reward normalisation. docs/benchmark.md has the results.
 # Faster on 2 cores, with the same 2048 samples per update (docs/benchmark.md, "Training throughput"):
-#   add --n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --pin-workers
+#   add --n-envs 32 --hp n_steps=64 --vec-env batched --n-workers 2 --step-in-main --pin-workers
 wtim_gym/SinkageEscape-v1:
   n_envs: 8
   n_timesteps: !!float 1e6
