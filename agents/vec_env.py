@@ -202,7 +202,8 @@ class BatchedSubprocVecEnv(VecEnv):
     """``len(env_fns)`` envs stepped by ``n_workers`` processes, several envs per process.
 
     ``env_fns``: callables that build one env each (pickled with cloudpickle, so closures
-    work). ``n_workers``: number of worker processes, in [1, len(env_fns)]; one per core is
+    work). ``n_workers``: number of slices, each stepped by one worker process (with
+    ``step_in_main``, the first by the main process), in [1, len(env_fns)]; one per core is
     the intended use. ``start_method``: a ``multiprocessing`` start method; default
     ``"forkserver"`` where available, else ``"spawn"`` (both safe with torch threads).
     ``pin_workers``: bind each worker process to one core (the module's docstring says which,
