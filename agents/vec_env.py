@@ -99,7 +99,7 @@ def pinning_cores(n_workers: int) -> list[int]:
 
 
 def _handle(envs: list[gym.Env], cmd: str, data: Any) -> Any:
-    """Run one command on a worker's envs and return its answer (``close`` is the caller's)."""
+    """Run one command on a worker's envs and return its answer."""
     from stable_baselines3.common.env_util import is_wrapped
 
     if cmd == "step":
@@ -132,6 +132,10 @@ def _handle(envs: list[gym.Env], cmd: str, data: Any) -> Any:
         return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
     if cmd == "render":
         return [env.render() for env in envs]
+    if cmd == "close":
+        for env in envs:
+            env.close()
+        return None
     raise ValueError(f"unknown worker command {cmd!r}")
 
 
@@ -153,16 +157,13 @@ def _worker(remote: Any, parent_remote: Any, fns: CloudpickleWrapper,
             cmd, data = remote.recv()
         except (EOFError, KeyboardInterrupt):
             break
-        if cmd == "close":
-            for env in envs:
-                env.close()
-            remote.send(("ok", None))
-            remote.close()
-            break
         try:
             remote.send(("ok", _handle(envs, cmd, data)))
         except Exception:  # noqa: BLE001 - reported to the main process
             remote.send(("error", traceback.format_exc()))
+        if cmd == "close":
+            remote.close()
+            break
 
 
 class _MainSlice:
@@ -188,10 +189,6 @@ class _MainSlice:
         if self._answers:
             return self._answers.pop(0)
         cmd, data = self._queue.pop(0)
-        if cmd == "close":
-            for env in self.envs:
-                env.close()
-            return "ok", None
         try:
             return "ok", _handle(self.envs, cmd, data)
         except Exception:  # noqa: BLE001 - raised by _gather, as a worker's
