@@ -20,7 +20,11 @@ periodic evaluation: success rate, then lower energy per metre, then return), ``
 ``monitor/*.monitor.csv`` (every training episode with its success and energy per metre),
 ``eval/evaluations.json`` (periodic evaluations with the env's own metrics), ``tb/``
 (TensorBoard: ``tensorboard --logdir runs``), ``config.json`` (resolved hyperparameters, command
-line, git commit, versions), ``train_summary.json`` (wall time, env steps/s).
+line, git commit, versions), ``train_summary.json`` (wall time of ``learn`` [s], env steps/s,
+and where the wall time went: ``wall_time_breakdown_s`` splits it into ``setup`` (before the
+first rollout: every env's first reset), ``rollouts`` (stepping the envs and choosing the
+actions), ``evaluations`` (the periodic ones) and ``updates`` (the gradient steps); with
+``--vec-env batched``, ``vec_env_step_timings`` is ``BatchedSubprocVecEnv.step_timings()``).
 
 ``--algo sac`` trains SAC with a ``configs/sac/*.yaml`` file (the same format; SAC's keyword
 arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 does).
@@ -222,6 +226,30 @@ class EnvMetricsEvalCallback(_callback_base()):  # type: ignore[misc]
             self._env.close()
 
 
+class PhaseClock(_callback_base()):  # type: ignore[misc]
+    """Wall time [s] of the rollouts (``time.perf_counter`` from each rollout's start to its
+    end, summed) and the time before the first one (``learn``'s set-up, which resets every
+    env); the rest of ``learn`` is the updates."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+        self.created = time.perf_counter()
+        self.first_rollout: float | None = None
+        self.rollouts = 0.0
+        self._start = 0.0
+
+    def _on_rollout_start(self) -> None:
+        self._start = time.perf_counter()
+        if self.first_rollout is None:
+            self.first_rollout = self._start
+
+    def _on_rollout_end(self) -> None:
+        self.rollouts += time.perf_counter() - self._start
+
+    def _on_step(self) -> bool:
+        return True
+
+
 # ---------------------------------------------------------------------------------- train
 def make_env_fn(env_id: str, env_kwargs: dict[str, Any], monitor_file: str | None,
                 info_keywords: tuple[str, ...],
@@ -296,8 +324,8 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         from agents.vec_env import BatchedSubprocVecEnv
 
         n_workers = int(n_workers or min(os.cpu_count() or 1, n_envs))
-        venv = BatchedSubprocVecEnv(fns, n_workers, pin_workers=pin_workers,
-                                    step_in_main=step_in_main)
+        venv = batched = BatchedSubprocVecEnv(fns, n_workers, pin_workers=pin_workers,
+                                              step_in_main=step_in_main)
     else:
         venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
     venv.seed(seed)
@@ -327,10 +355,17 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
         callbacks.append(CheckpointCallback(max(checkpoint_freq // n_envs, 1),
                                             str(out / "checkpoints"), name_prefix=algo,
                                             save_vecnormalize=True))
-    t0 = time.time()
+    clock = PhaseClock()
+    callbacks.insert(0, clock)
+    t0 = time.perf_counter()
     model.learn(steps, callback=CallbackList(callbacks), progress_bar=progress_bar,
                 tb_log_name=algo)
-    wall = time.time() - t0
+    wall = time.perf_counter() - t0
+    evals = sum(e["wall_time"] for e in eval_cb.history) if eval_cb is not None else 0.0
+    setup = (clock.first_rollout if clock.first_rollout is not None else t0 + wall) - t0
+    breakdown = {"setup": setup, "rollouts": clock.rollouts - evals, "evaluations": evals,
+                 "updates": wall - setup - clock.rollouts}
+    step_timings = batched.step_timings() if vec_env == "batched" else None
     if eval_cb is not None and (not eval_cb.history
                                 or eval_cb.history[-1]["timesteps"] != model.num_timesteps):
         eval_cb.evaluate_now()
@@ -341,6 +376,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     venv.close()
     summary = {"env_id": env_id, "algo": algo, "seed": seed, "timesteps": int(model.num_timesteps),
                "wall_time_s": wall, "steps_per_s": model.num_timesteps / wall,
+               "wall_time_breakdown_s": breakdown, "vec_env_step_timings": step_timings,
                "final_eval": eval_cb.history[-1] if eval_cb and eval_cb.history else None,
                "git_commit": meta["git_commit"]}
     (out / "train_summary.json").write_text(json.dumps(jsonable(summary), indent=1))

@@ -39,6 +39,9 @@ throughput"). The main slice's envs live in the main process, as ``DummyVecEnv``
 semantics above are unchanged. Pinning binds the worker processes only (worker ``k`` >= 1 to
 the ``k``-th core); the main process is left alone.
 
+``step_timings()`` tells where the main process's time in ``step_wait`` went: stepping its own
+slice, and waiting for the workers' answers (``benchmarks/bench_training.py --breakdown``).
+
 Only ``Box`` observation spaces are supported (every wtim_gym env has one); another space is
 rejected with an error that names it. An exception in a worker is re-raised in the main
 process, with the worker's traceback as its message.
@@ -48,6 +51,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -247,11 +251,22 @@ class BatchedSubprocVecEnv(VecEnv):
         self.metadata = metadata
         self.render_mode = render_mode
         self.waiting = False
+        # step_wait's wall time [s]: stepping the main slice, waiting for the workers
+        self._step_times = [0.0, 0.0]
+        self._vector_steps = 0
 
     # ------------------------------------------------------------------ messaging
-    def _gather(self, remotes: Sequence[Any] | None = None) -> list[Any]:
-        """Receive one answer from each of ``remotes``; re-raise a worker's error."""
-        answers = [r.recv() for r in (self.remotes if remotes is None else remotes)]
+    def _gather(self, remotes: Sequence[Any] | None = None, timed: bool = False) -> list[Any]:
+        """Receive one answer from each of ``remotes``; re-raise a worker's error. ``timed``:
+        add the wall time of each answer to :meth:`step_timings`' counters."""
+        answers = []
+        t = time.perf_counter()
+        for r in (self.remotes if remotes is None else remotes):
+            answers.append(r.recv())
+            if timed:
+                now = time.perf_counter()
+                self._step_times[0 if isinstance(r, _MainSlice) else 1] += now - t
+                t = now
         errors = [payload for status, payload in answers if status == "error"]
         if errors:
             raise RuntimeError("a BatchedSubprocVecEnv worker failed:\n" + errors[0])
@@ -283,7 +298,8 @@ class BatchedSubprocVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         self.waiting = False  # _gather reads every answer, even when it raises a worker's error
-        results = self._gather()
+        self._vector_steps += 1
+        results = self._gather(timed=True)
         obs = np.concatenate([r[0] for r in results])
         rews = np.concatenate([r[1] for r in results])
         dones = np.concatenate([r[2] for r in results])
@@ -325,6 +341,17 @@ class BatchedSubprocVecEnv(VecEnv):
             raise ValueError(f"render_mode = {self.render_mode!r}: get_images needs 'rgb_array'")
         return [img for r in self._ask("render", [(w, None) for w in range(len(self.slices))])
                 for img in r]
+
+    def step_timings(self) -> dict[str, float]:
+        """Where ``step_wait`` spent its wall time since this vector env was built.
+
+        ``vector_steps``: the number of ``step_wait`` calls; ``main_slice_s`` [s]: stepping
+        the main process's own slice (0 without ``step_in_main``); ``wait_s`` [s]: waiting
+        for the worker processes' answers and reading them, after the main slice. Their sum
+        per vector step is the rollout's time in the envs, as the main process sees it.
+        """
+        return {"vector_steps": self._vector_steps, "main_slice_s": self._step_times[0],
+                "wait_s": self._step_times[1]}
 
     def worker_cores(self) -> list[list[int] | None]:
         """The cores each worker may run on (``os.sched_getaffinity`` in the worker; None where

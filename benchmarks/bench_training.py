@@ -2,7 +2,7 @@
 
 Run:  python benchmarks/bench_training.py [--env wtim_gym/SinkageEscape-v1] [--steps 40960]
       [--variants dummy:8 subproc:8 batched:8:2 batched:32:2 batched:32:2:pin
-       batched:32:2:main] [--repeats 1]
+       batched:32:2:main] [--repeats 1] [--breakdown]
 
 Prints, for one environment with its default settings:
 
@@ -29,7 +29,11 @@ Prints, for one environment with its default settings:
 The machine is shared and noisy; compare the ratios of one round. ``--repeats R`` measures every
 row R times, round by round (env alone first), and prints each row's median and range of
 steps/s and of its ratio to the same round's env alone, then every round's figures (to pair two
-rows round by round). Timing only: nothing is asserted.
+rows round by round). ``--breakdown`` also prints, for every PPO row and round, where its wall
+time went, per vector step: the main process stepping its own slice and waiting for the
+workers (``BatchedSubprocVecEnv.step_timings()``), the rest of the rollout (choosing the
+actions, normalising, the buffers), the updates (``train_summary.json``'s
+``wall_time_breakdown_s``). Timing only: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -107,9 +111,9 @@ def samples_per_update(env_id: str) -> int:
 
 def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int, n_steps: int,
                  n_workers: int | None = None, pin_workers: bool = False,
-                 step_in_main: bool = False) -> float:
-    """Training env steps/s of agents.train's PPO (no evaluation, no checkpoints), with
-    ``n_steps`` per env and update."""
+                 step_in_main: bool = False) -> dict[str, Any]:
+    """agents.train's summary of a PPO training (no evaluation, no checkpoints) with
+    ``n_steps`` per env and update: its ``steps_per_s`` is the training env steps/s."""
     from agents.train import train
 
     with tempfile.TemporaryDirectory() as out:
@@ -118,7 +122,25 @@ def ppo_training(env_id: str, steps: int, vec_env: str, n_envs: int, n_steps: in
                         checkpoint_freq=0, progress_bar=False,
                         overrides={"n_steps": n_steps}, pin_workers=pin_workers,
                         step_in_main=step_in_main)
-    return float(summary["steps_per_s"])
+    return summary
+
+
+def breakdown(summary: dict[str, Any], n_envs: int) -> str:
+    """Where a training's wall time went, per vector step (one step of all ``n_envs``) in ms:
+    for ``batched`` the main process stepping its own slice and waiting for the workers, the
+    rest of the rollouts (choosing the actions, normalising, buffers; for other vector envs
+    all of the rollouts), the updates; and the set-up before the first rollout in s."""
+    b = summary["wall_time_breakdown_s"]
+    n = summary["timesteps"] / n_envs
+    parts = []
+    rest = b["rollouts"]
+    t = summary.get("vec_env_step_timings")
+    if t is not None:
+        parts += [f"main slice {t['main_slice_s'] / n * 1e3:.2f}",
+                  f"waiting for workers {t['wait_s'] / n * 1e3:.2f}"]
+        rest -= t["main_slice_s"] + t["wait_s"]
+    parts += [f"rest of rollout {rest / n * 1e3:.2f}", f"updates {b['updates'] / n * 1e3:.2f}"]
+    return "ms per vector step: " + ", ".join(parts) + f"; set-up {b['setup']:.2f} s"
 
 
 SUFFIXES = ("pin", "main")
@@ -156,6 +178,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--repeats", type=int, default=1,
                     help="rounds of every row (the env alone first in each); > 1 prints the "
                          "median and range of each row over the rounds")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also print, for every PPO row and round, where its wall time went "
+                         "(per vector step: the main process's own slice, waiting for the "
+                         "workers, the rest of the rollout, the updates)")
     ap.add_argument("--alone-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--alone-seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -170,7 +196,8 @@ def main(argv: list[str] | None = None) -> None:
         if total % n:
             ap.error(f"--variants: {n} envs do not divide {args.env}'s {total} samples per update")
     names, speeds, ratios = [], [], []  # speeds[r][i]: round r, row i
-    for _ in range(args.repeats):
+    lines = []  # --breakdown: one per PPO row and round
+    for r in range(args.repeats):
         alone = env_alone(args.env, args.steps)
         rows = [("env alone (1 process, resets included)", alone)]
         cores = os.cpu_count() or 1
@@ -181,8 +208,10 @@ def main(argv: list[str] | None = None) -> None:
             name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
                     + (" pinned" if pin else "") + (", 1st in main" if in_main else "")
                     + f", n_steps {total // n}")
-            rows.append((name, ppo_training(args.env, args.steps, vec_env, n, total // n, w,
-                                            pin, in_main)))
+            summary = ppo_training(args.env, args.steps, vec_env, n, total // n, w, pin,
+                                   in_main)
+            rows.append((name, float(summary["steps_per_s"])))
+            lines.append(f"round {r + 1}, {name}: {breakdown(summary, n)}")
         names = [name for name, _ in rows]
         speeds.append([v for _, v in rows])
         ratios.append([v / alone for _, v in rows])
@@ -191,7 +220,16 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}")
         for name, v, q in zip(names, speeds[0], ratios[0], strict=True):
             print(f"{name:56s} {v:12.0f} {q:12.2f}")
-        return
+    else:
+        _print_rounds(names, speeds, ratios)
+    if args.breakdown:
+        print("\nwhere the wall time went:")
+        print("\n".join(lines))
+
+
+def _print_rounds(names: list[str], speeds: list[list[float]],
+                  ratios: list[list[float]]) -> None:
+    """Each row's median and range over the rounds, then every round's figures."""
     # the host's speed drifts between rounds: the ratio to the same round's env alone is the
     # figure to compare; the range shows how far a row moves from round to round
     v, q = np.array(speeds), np.array(ratios)

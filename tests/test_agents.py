@@ -96,6 +96,11 @@ def test_ppo_smoke_trains_and_saves(smoke_run):
     assert "is_success" in mon[0].read_text().splitlines()[1]
     ev = json.loads((out / "eval" / "evaluations.json").read_text())
     assert len(ev) >= 2 and {"success_rate", "energy_per_metre_all"} <= set(ev[0])
+    # the wall time's breakdown adds up, and the periodic evaluations are in it
+    parts = summary["wall_time_breakdown_s"]
+    assert sum(parts.values()) == pytest.approx(summary["wall_time_s"], rel=1e-9)
+    assert all(v >= 0.0 for v in parts.values()) and parts["evaluations"] > 0.0
+    assert summary["vec_env_step_timings"] is None  # DummyVecEnv
 
 
 def test_ppo_reload_is_deterministic(smoke_run):

@@ -110,13 +110,19 @@ def test_bench_bullet_loop_runs_both_loops_on_the_same_motion(monkeypatch, capsy
 def test_bench_training_runs(capsys):
     pytest.importorskip("stable_baselines3")
     mod = _load("bench_training")
-    mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2:pin", "batched:2:2:main"])
+    mod.main(["--steps", "64", "--variants", "dummy:2", "batched:2:2:pin", "batched:2:2:main",
+              "--breakdown"])
     out = capsys.readouterr().out
     assert "env alone" in out and "PPO, dummy x 2" in out
     assert "batched x 2 in 2 workers pinned, n_steps" in out
     assert "batched x 2 in 2 workers, 1st in main, n_steps" in out
     # every row trains with the config's 8 x 256 samples per update, shared by its envs
-    assert out.count("n_steps 1024") == 3, out
+    assert out.count("n_steps 1024") == 6, out  # 3 rows, each also in the breakdown
+    lines = out.split("where the wall time went:")[1].strip().splitlines()
+    assert len(lines) == 3 and all(ln.startswith("round 1, PPO, ") for ln in lines), out
+    assert "main slice" not in lines[0] and "rest of rollout" in lines[0]  # dummy
+    assert all("main slice" in ln and "waiting for workers" in ln for ln in lines[1:])
+    assert all("updates" in ln and "set-up" in ln for ln in lines)
 
 
 def test_bench_training_repeats_report_each_rows_median_and_range(capsys):

@@ -156,6 +156,7 @@ def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
                         n_workers=2, eval_freq=0, checkpoint_freq=0, progress_bar=False,
                         pin_workers=pin, step_in_main=in_main)
         assert summary["timesteps"] == 256
+        _check_wall_time_accounts(summary, kind, in_main, vector_steps=256 // 4)
         params[name] = PPO.load(tmp_path / name / "final_model.zip").policy.state_dict()
     for name in params:
         for k, v in params["dummy"].items():
@@ -166,6 +167,47 @@ def test_train_with_batched_workers_is_the_dummy_run(tmp_path):
         train(ENV_ID, hp, tmp_path / "y", vec_env="dummy", pin_workers=True)
     with pytest.raises(ValueError, match="step_in_main = True is invalid with vec_env = 'subproc'"):
         train(ENV_ID, hp, tmp_path / "z", vec_env="subproc", step_in_main=True)
+
+
+def _check_wall_time_accounts(summary, kind, in_main, vector_steps):
+    """train_summary's breakdown adds up to learn's wall time, and the batched vector env's
+    step timings count every vector step and fall inside the rollouts."""
+    parts = summary["wall_time_breakdown_s"]
+    assert set(parts) == {"setup", "rollouts", "evaluations", "updates"}
+    assert all(v >= 0.0 for v in parts.values()), parts
+    assert sum(parts.values()) == pytest.approx(summary["wall_time_s"], rel=1e-9)
+    assert parts["evaluations"] == 0.0  # eval_freq = 0
+    timings = summary["vec_env_step_timings"]
+    if kind != "batched":
+        assert timings is None
+        return
+    assert timings["vector_steps"] == vector_steps
+    assert (timings["main_slice_s"] > 0.0) == in_main  # exactly 0 without a main slice
+    assert timings["wait_s"] > 0.0
+    assert timings["main_slice_s"] + timings["wait_s"] <= parts["rollouts"]
+
+
+@pytest.mark.parametrize("step_in_main", [False, True], ids=["workers", "step_in_main"])
+def test_step_timings_count_the_vector_steps(step_in_main):
+    """step_timings(): one count per step_wait, the main slice's time only with step_in_main,
+    and no more time than the steps took."""
+    import time
+
+    venv = BatchedSubprocVecEnv(_fns(3), n_workers=2, step_in_main=step_in_main)
+    try:
+        venv.reset()
+        assert venv.step_timings() == {"vector_steps": 0, "main_slice_s": 0.0, "wait_s": 0.0}
+        t0 = time.perf_counter()
+        for _ in range(4):
+            venv.step(np.zeros((3, 2), np.float32))
+        wall = time.perf_counter() - t0
+        t = venv.step_timings()
+        assert t["vector_steps"] == 4
+        assert (t["main_slice_s"] > 0.0) == step_in_main
+        assert t["wait_s"] > 0.0
+        assert t["main_slice_s"] + t["wait_s"] <= wall
+    finally:
+        venv.close()
 
 
 @pytest.mark.skipif(not PINNABLE, reason="pinning needs os.sched_setaffinity (Linux)")
