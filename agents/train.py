@@ -22,9 +22,10 @@ periodic evaluation: success rate, then lower energy per metre, then return), ``
 (TensorBoard: ``tensorboard --logdir runs``), ``config.json`` (resolved hyperparameters, command
 line, git commit, versions), ``train_summary.json`` (wall time of ``learn`` [s], env steps/s,
 and where the wall time went: ``wall_time_breakdown_s`` splits it into ``setup`` (before the
-first rollout: every env's first reset), ``rollouts`` (stepping the envs and choosing the
-actions), ``evaluations`` (the periodic ones) and ``updates`` (the gradient steps); with
-``--vec-env batched``, ``vec_env_step_timings`` is ``BatchedSubprocVecEnv.step_timings()``).
+first rollout: every env's first reset), ``rollouts`` (stepping the envs, choosing the
+actions, saving the checkpoints), ``evaluations`` (the periodic ones) and ``updates`` (the
+gradient steps); with ``--vec-env batched``, ``vec_env_step_timings`` is
+``BatchedSubprocVecEnv.step_timings()``).
 
 ``--algo sac`` trains SAC with a ``configs/sac/*.yaml`` file (the same format; SAC's keyword
 arguments, ``train_freq`` and ``gradient_steps`` counted in vector steps as SB3 does).
@@ -233,7 +234,6 @@ class PhaseClock(_callback_base()):  # type: ignore[misc]
 
     def __init__(self) -> None:
         super().__init__(0)
-        self.created = time.perf_counter()
         self.first_rollout: float | None = None
         self.rollouts = 0.0
         self._start = 0.0
