@@ -145,17 +145,10 @@ def bench_wtim(rover: str, dt: float, steps: int, repeats: int, overhead: float)
             best_full = min(best_full, (time.perf_counter() - t0) / steps)
             # the same drive with the soil model timed, in the Python loop (inside PyBullet,
             # Simulation.bullet_loop, the coupler's calls cannot be wrapped)
-            timed = _TimedCoupler(sim._coupler)
-            sim._coupler = timed
-            fast, sim.bullet_loop = sim.bullet_loop, False
-            sim._lumped_run = sim._make_lumped_run()  # the step closure binds the coupler
-            try:
+            with sim.coupler_wrapped(_TimedCoupler) as timed:
                 t0 = time.perf_counter()
                 sim.step(steps)
                 total = time.perf_counter() - t0
-            finally:
-                sim._coupler, sim.bullet_loop = timed._inner, fast
-                sim._lumped_run = sim._make_lumped_run()
             n = timed.calls
             soil = max(timed.t_compute + timed.t_deform - 2 * n * overhead, 0.0)
             drive = max(timed.t_drive - n * overhead, 0.0)

@@ -80,6 +80,52 @@ def test_simulation_steps_the_same_and_keeps_the_same_books():
             s.close()
 
 
+class _Counting:
+    """A coupler wrapper as a benchmark's: forwards every method, counting the calls."""
+
+    def __init__(self, inner):
+        self.inner, self.calls = inner, 0
+
+    def __getattr__(self, name):
+        method = getattr(self.inner, name)
+
+        def call(*args, **kwargs):
+            self.calls += 1
+            return method(*args, **kwargs)
+
+        return call
+
+
+def test_a_wrapped_coupler_steps_the_same_and_the_loop_comes_back():
+    """Simulation.coupler_wrapped: the steps inside the block go through the wrapper, in the
+    Python loop, with the same motion to the bit; after the block (also after an error in
+    it) the steps run inside PyBullet again."""
+    sims = [Simulation("husky", dt=0.005, bullet_loop=True) for _ in range(2)]
+    a, b = sims
+    try:
+        for s in sims:
+            s.set_wheel_commands(np.array([6.0, 4.0, 6.0, 4.0]))
+        with b.coupler_wrapped(_Counting) as wrapper:
+            assert not b.bullet_loop
+            for k in range(40):
+                a.step(1)
+                b.step(1)
+                assert _state(a) == _state(b), k
+        assert wrapper.calls >= 40 and b.bullet_loop  # one call per step at least; restored
+        with pytest.raises(RuntimeError, match="inside the block"):
+            with b.coupler_wrapped(_Counting):
+                raise RuntimeError("inside the block")
+        assert b.bullet_loop
+        for _ in range(3):
+            a.step(5)
+            b.step(5)
+        assert _state(a) == _state(b)
+        assert a.power.summary() == b.power.summary()
+    finally:
+        for s in sims:
+            s.close()
+
+
 def test_a_diverged_step_raises_the_same_error_after_the_same_steps():
     """A command the motor model rejects (NaN, set past the checks) stops both loops at the
     same step with the same SimulationError, and the steps before it are counted."""

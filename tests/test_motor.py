@@ -401,17 +401,39 @@ def test_power_meter_counts_other_actuators_as_propulsion_drawn_only():
     ([1.0, 0.0], [0.1, 0.0], 1.0, "<= 0"),
     ([math.nan, 0.0], [0.0, 0.0], 1.0, "finite"),
     ([1.0, 0.0], [0.0, -math.inf], 1.0, "finite"),
-    ([1.0, 0.0, 0.0], [0.0, 0.0], 1.0, "shape"),
+    ([1.0, 0.0, 0.0], [0.0, 0.0], 1.0, "shape|2 entries"),
+    ([1.0], [0.0], 1.0, "shape|2 entries"),  # would broadcast over both motors
     ([1.0, 0.0], [0.0, 0.0], 0.0, "dt"),
 ])
-def test_power_meter_add_energy_rejects_bad_input_and_keeps_state(drawn, returned, dt, words):
+@pytest.mark.parametrize("method", ["add_energy", "add_energy_floats"])
+def test_power_meter_add_energy_rejects_bad_input_and_keeps_state(drawn, returned, dt, words,
+                                                                  method):
     pm = PowerMeter(2, mass=50.0, hotel_power=5.0)
     pm.add_energy([1.0, 2.0], [-0.5, 0.0], 1.0, 1.0)
     before = (pm.propulsion_energy(True), pm.time, pm.distance, pm.hotel_energy, pm.power)
     with pytest.raises(ValueError, match=words):
-        pm.add_energy(drawn, returned, dt)
+        if method == "add_energy":
+            pm.add_energy(drawn, returned, dt)
+        else:
+            pm.add_energy_floats(drawn, returned, dt, 0.0, 0.0, None)
     assert (pm.propulsion_energy(True), pm.time, pm.distance, pm.hotel_energy,
             pm.power) == before
+
+
+def test_power_meter_add_energy_floats_is_add_energy_without_conversions():
+    """The floats' path (the simulation's readout) books exactly what add_energy books."""
+    a, b = (PowerMeter(3, mass=50.0, hotel_power=10.0, regen_efficiency=0.6) for _ in range(2))
+    for k in range(3):
+        drawn, returned, power = [0.1 * k, 0.2, 0.3], [0.0, -0.05 * k, 0.0], [3.0, -1.0, 2.5]
+        a.add_energy(np.array(drawn), np.array(returned), 0.05, 0.01, 0.002, power=power,
+                     actuators=(0.5, 1.0))
+        b.add_energy_floats(drawn, returned, 0.05, 0.01, 0.002, power, (0.5, 1.0))
+    assert a.summary() == b.summary()
+    assert (a.power, a.power_regen) == (b.power, b.power_regen)
+    assert np.array_equal(a.motor_energy, b.motor_energy)
+    assert np.array_equal(a.motor_energy_returned, b.motor_energy_returned)
+    with pytest.raises(ValueError, match="power must each have 3 entries"):
+        b.add_energy_floats([0.0] * 3, [0.0] * 3, 0.05, 0.0, 0.0, [1.0])
 
 
 # ------------------------------------------------------------------------------------ validation

@@ -154,14 +154,21 @@ class PowerMeter:
         if e_pos.shape != (self.n,) or e_neg.shape != (self.n,):
             raise ValueError(f"drawn and returned must have shape ({self.n},)")
         pw = None if power is None else np.asarray(power, dtype=np.float64).tolist()
-        self._add_floats(e_pos.tolist(), e_neg.tolist(), dt, distance, dz, pw,
-                         None if actuators is None else (a_energy, a_power))
+        self.add_energy_floats(e_pos.tolist(), e_neg.tolist(), dt, distance, dz, pw,
+                               None if actuators is None else (a_energy, a_power))
 
-    def _add_floats(self, drawn: Sequence[float], returned: Sequence[float], dt: float,
-                    distance: float, dz: float, power: Sequence[float] | None,
-                    actuators: tuple[float, float] | None = None) -> None:
-        """:meth:`add_energy` on sequences of floats of the right length (its conversions
-        done, or the simulation's own readout: ``Simulation._sync_power``)."""
+    def add_energy_floats(self, drawn: Sequence[float], returned: Sequence[float], dt: float,
+                          distance: float, dz: float, power: Sequence[float] | None,
+                          actuators: tuple[float, float] | None = None) -> None:
+        """:meth:`add_energy` for callers whose figures are Python floats already: ``drawn``,
+        ``returned`` (and ``power``, if not None) sequences of ``n`` floats, ``actuators`` a
+        tuple of two floats or None; the same checks and units, without the conversions (the
+        simulation's readout from C, every environment step)."""
+        if len(drawn) != self.n or len(returned) != self.n or (
+                power is not None and len(power) != self.n):
+            raise ValueError(f"drawn, returned and power must each have {self.n} entries (one "
+                             f"per motor), got {len(drawn)}, {len(returned)} and "
+                             f"{None if power is None else len(power)}")
         _check_interval(dt, distance, dz)
         a_energy, a_power = 0.0, 0.0
         if actuators is not None:

@@ -44,12 +44,13 @@ Frames: world Σ0 (x forward at yaw 0, y left, z up). Body frame: the base's ine
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
 import sys
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -690,7 +691,8 @@ class Simulation:
         drawn, returned, power = self._coupler.motor_sync()
         z = last[2]
         slides = (self._slide_energy_due, self._slide_power) if self._slides else None
-        self.power._add_floats(drawn, returned, path_t, path, z - self._path_z0, power, slides)
+        self.power.add_energy_floats(drawn, returned, path_t, path, z - self._path_z0, power,
+                                     slides)
         self._slide_energy_due = 0.0
         self._coupler.set_books(dug, 0.0, 0.0, t, last)
         self._path_z0 = z
@@ -783,6 +785,25 @@ class Simulation:
                     self._heightfield_dirty = True
 
         return run
+
+    @contextlib.contextmanager
+    def coupler_wrapped(self, wrap: Callable[[Any], Any]) -> Iterator[Any]:
+        """For benchmarks and profiling: inside the block, the physics steps call the soil
+        and motor models through ``wrap(coupler)`` instead of the C coupler itself, in the
+        Python step loop (also where :attr:`bullet_loop` is True, since calls inside PyBullet
+        cannot be wrapped). The wrapper must forward every coupler method it is asked for
+        (e.g. timing each call: ``benchmarks/bench_sim.py``); it is yielded. The coupler and
+        the loop are restored when the block ends, also on an error.
+        """
+        inner, loop = self._coupler, self.bullet_loop
+        wrapper = wrap(inner)
+        self._coupler, self.bullet_loop = wrapper, False
+        try:
+            self._lumped_run = self._make_lumped_run()  # the step closure binds the coupler
+            yield wrapper
+        finally:
+            self._coupler, self.bullet_loop = inner, loop
+            self._lumped_run = self._make_lumped_run()
 
     def _make_bullet_run(self) -> Callable[[int], None]:
         """``run(n)`` of :meth:`_make_lumped_run` with the n physics steps inside PyBullet
