@@ -124,6 +124,9 @@ def test_a_wrapped_coupler_steps_the_same_and_the_loop_comes_back():
     finally:
         for s in sims:
             s.close()
+    with pytest.raises(RuntimeError, match="closed"):
+        with b.coupler_wrapped(_Counting):
+            pass
 
 
 def test_a_diverged_step_raises_the_same_error_after_the_same_steps():

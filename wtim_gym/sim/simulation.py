@@ -793,8 +793,11 @@ class Simulation:
         Python step loop (also where :attr:`bullet_loop` is True, since calls inside PyBullet
         cannot be wrapped). The wrapper must forward every coupler method it is asked for
         (e.g. timing each call: ``benchmarks/bench_sim.py``); it is yielded. The coupler and
-        the loop are restored when the block ends, also on an error.
+        the loop are restored when the block ends, also on an error. Raises RuntimeError on a
+        closed simulation (and one closed inside the block stays closed).
         """
+        if self._closed:
+            raise RuntimeError("this Simulation is closed")
         inner, loop = self._coupler, self.bullet_loop
         wrapper = wrap(inner)
         self._coupler, self.bullet_loop = wrapper, False
@@ -803,7 +806,7 @@ class Simulation:
             yield wrapper
         finally:
             self._coupler, self.bullet_loop = inner, loop
-            self._lumped_run = self._make_lumped_run()
+            self._lumped_run = _closed_run if self._closed else self._make_lumped_run()
 
     def _make_bullet_run(self) -> Callable[[int], None]:
         """``run(n)`` of :meth:`_make_lumped_run` with the n physics steps inside PyBullet
