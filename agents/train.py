@@ -320,6 +320,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     (out / "monitor").mkdir(exist_ok=True)
     fns = [make_env_fn(env_id, env_kwargs, str(out / "monitor" / str(i)), info_kw,
                         hp["wrapper"]) for i in range(n_envs)]
+    batched = None  # the BatchedSubprocVecEnv, for its step timings
     if vec_env == "batched":
         from agents.vec_env import BatchedSubprocVecEnv
 
@@ -365,7 +366,7 @@ def train(env_id: str, config: str | Path | dict[str, Any], out: str | Path, *, 
     setup = (clock.first_rollout if clock.first_rollout is not None else t0 + wall) - t0
     breakdown = {"setup": setup, "rollouts": clock.rollouts - evals, "evaluations": evals,
                  "updates": wall - setup - clock.rollouts}
-    step_timings = batched.step_timings() if vec_env == "batched" else None
+    step_timings = batched.step_timings() if batched is not None else None
     if eval_cb is not None and (not eval_cb.history
                                 or eval_cb.history[-1]["timesteps"] != model.num_timesteps):
         eval_cb.evaluate_now()
