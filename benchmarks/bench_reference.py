@@ -42,7 +42,10 @@ ENV_IDS = ("wtim_gym/SinkageEscape-v0", "wtim_gym/SlopeTraversal-v0",
            "wtim_gym/TractionControl-v0")
 
 
-def _halfcheetah(gym_path: str | None) -> object:
+def halfcheetah(gym_path: str | None) -> object:
+    """pybullet_envs' HalfCheetahBulletEnv (legacy gym API), reset once; ``gym_path``: a folder
+    holding the legacy gym package, put first on ``sys.path``. Exits with the install command
+    if the package is missing."""
     if gym_path:
         sys.path.insert(0, os.path.abspath(gym_path))
     try:
@@ -59,7 +62,7 @@ def _halfcheetah(gym_path: str | None) -> object:
     return env
 
 
-class _Stepper:
+class Stepper:
     """Times blocks of env steps with random actions; episodes that end are reset untimed."""
 
     def __init__(self, step: Callable, reset: Callable, done: Callable, low, high,
@@ -84,18 +87,19 @@ class _Stepper:
         return n / elapsed
 
 
-def _reference_stepper(gym_path: str | None, seed: int) -> _Stepper:
-    env = _halfcheetah(gym_path)
+def reference_stepper(gym_path: str | None, seed: int) -> Stepper:
+    """A :class:`Stepper` of HalfCheetahBulletEnv (:func:`halfcheetah`), seeded."""
+    env = halfcheetah(gym_path)
     env.seed(seed)
     space = env.action_space
-    return _Stepper(env.step, env.reset, lambda out: bool(out[2]), space.low, space.high, seed)
+    return Stepper(env.step, env.reset, lambda out: bool(out[2]), space.low, space.high, seed)
 
 
-def _wtim_stepper(env_id: str, seed: int) -> tuple[_Stepper, gym.Env]:
+def _wtim_stepper(env_id: str, seed: int) -> tuple[Stepper, gym.Env]:
     env = gym.make(env_id)
     seeds = iter(range(seed, seed + 10**6))
     space = env.action_space
-    return (_Stepper(env.step, lambda: env.reset(seed=next(seeds)),
+    return (Stepper(env.step, lambda: env.reset(seed=next(seeds)),
                      lambda out: bool(out[2] or out[3]), space.low, space.high, seed), env)
 
 
@@ -114,7 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     if not ids:
         ap.error(f"--env {args.env!r} matches none of {ENV_IDS}")
 
-    ref = _reference_stepper(args.gym_path, args.seed)
+    ref = reference_stepper(args.gym_path, args.seed)
     ref.block(args.block)  # warm up
     target_ratio = TARGET_STEPS / REFERENCE_STEPS
     print(f"{args.rounds} rounds x {args.block} env steps, each round HalfCheetahBulletEnv then "

@@ -33,13 +33,26 @@ rows round by round). ``--breakdown`` also prints, for every PPO row and round, 
 time went, per vector step: the main process stepping its own slice and waiting for the
 workers (``BatchedSubprocVecEnv.step_timings()``), the rest of the rollout (choosing the
 actions, normalising, the buffers), the updates (``train_summary.json``'s
-``wall_time_breakdown_s``). Timing only: nothing is asserted.
+``wall_time_breakdown_s``).
+
+The issue's target, >= 2,000 training env steps/s, was set where the env alone made ~2,500 and
+pybullet's own HalfCheetahBulletEnv ~2,300 (issue 4); this host's speed has moved by 40 %
+between days since. ``--gym-path DIR`` (a folder holding the legacy gym package, as for
+``benchmarks/bench_reference.py``) also times HalfCheetahBulletEnv, in a process of its own,
+for ``--reference-steps`` steps (random actions, resets untimed) before the first row and after
+every row; each row's reference is the mean of the blocks before and after it, and every row
+gets its ratio to it. The script then prints, for every PPO row, the target three ways, round
+by round: the absolute 2,000; the ratio to the same round's env alone, 2,000 / 2,500 = 0.80;
+the ratio to HalfCheetahBulletEnv, 2,000 / 2,300 = 0.87 (the issue's host speed). Timing only:
+nothing is asserted.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -52,6 +65,10 @@ import numpy as np
 import wtim_gym  # noqa: F401  (registers the environments)
 
 ROOT = Path(__file__).resolve().parents[1]
+
+TARGET_STEPS = 2000.0  # issue 17: PPO training env steps/s on the 2 cores
+ENV_ALONE_STEPS = 2500.0  # the env alone when the target was set
+REFERENCE_STEPS = 2300.0  # pybullet's HalfCheetahBulletEnv on the same host (issue 4)
 
 CONFIGS = {
     "wtim_gym/SinkageEscape-v1": "configs/ppo/sinkage_escape_v1.yaml",
@@ -86,9 +103,6 @@ def env_alone(env_id: str, steps: int, seed: int = 0, **make_kwargs: Any) -> flo
 def env_alone_parallel(env_id: str, steps: int, processes: int) -> float:
     """Summed env steps/s of ``processes`` envs stepped at once, one per process (this script
     re-run with ``--alone-only``, so nothing needs pickling)."""
-    import subprocess
-    import sys
-
     cmd = [sys.executable, __file__, "--env", env_id, "--steps", str(steps), "--alone-only"]
     procs = [subprocess.Popen([*cmd, "--alone-seed", str(k)], stdout=subprocess.PIPE, text=True)
              for k in range(processes)]
@@ -99,6 +113,36 @@ def env_alone_parallel(env_id: str, steps: int, processes: int) -> float:
             raise RuntimeError(f"env-alone process failed ({proc.returncode})")
         rates.append(float(out.split()[-1]))
     return float(sum(rates))
+
+
+def reference_speed(gym_path: str, steps: int, seed: int = 0) -> float:
+    """Steps/s of pybullet's HalfCheetahBulletEnv over ``steps`` steps with random actions
+    (resets untimed; :mod:`benchmarks.bench_reference`'s stepper, after 200 warm-up steps), in
+    a process of its own (this script re-run with ``--reference-only``): the host's speed,
+    measured beside the rows."""
+    cmd = [sys.executable, __file__, "--reference-only", "--gym-path", gym_path,
+           "--steps", str(steps), "--alone-seed", str(seed)]
+    proc = subprocess.run(cmd, stdout=subprocess.PIPE, text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"the HalfCheetahBulletEnv process failed ({proc.returncode})")
+    return float(proc.stdout.split()[-1])
+
+
+def _reference_only(gym_path: str, steps: int, seed: int) -> float:
+    sys.path.insert(0, str(ROOT))
+    from benchmarks.bench_reference import reference_stepper
+
+    stepper = reference_stepper(gym_path, seed)
+    stepper.block(200)  # warm up
+    return stepper.block(steps)
+
+
+def bracketed(blocks: list[float]) -> list[float]:
+    """Each row's reference from the blocks measured before the first row and after every
+    row: the mean of the blocks on either side of it (``len(blocks) - 1`` rows)."""
+    if len(blocks) < 2:
+        raise ValueError(f"blocks must hold at least 2 figures, got {len(blocks)}")
+    return [0.5 * (a + b) for a, b in zip(blocks[:-1], blocks[1:], strict=True)]
 
 
 def samples_per_update(env_id: str) -> int:
@@ -182,67 +226,138 @@ def main(argv: list[str] | None = None) -> None:
                     help="also print, for every PPO row and round, where its wall time went "
                          "(per vector step: the main process's own slice, waiting for the "
                          "workers, the rest of the rollout, the updates)")
+    ap.add_argument("--gym-path", default=None,
+                    help="folder holding the legacy gym package (pip install --no-deps --target "
+                         "DIR \"gym==0.23.1\" \"setuptools<67\" cloudpickle): also time "
+                         "pybullet's HalfCheetahBulletEnv around every row, as the host's speed")
+    ap.add_argument("--reference-steps", type=int, default=3000,
+                    help="HalfCheetahBulletEnv steps per reference block (with --gym-path)")
     ap.add_argument("--alone-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--reference-only", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--alone-seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.repeats < 1:
         ap.error(f"--repeats = {args.repeats} is invalid: must be >= 1")
+    if args.reference_steps < 1:
+        ap.error(f"--reference-steps = {args.reference_steps} is invalid: must be >= 1")
     warnings.simplefilter("ignore")
     if args.alone_only:  # one process of the "env alone x P" row
         print(env_alone(args.env, args.steps, args.alone_seed))
+        return
+    if args.reference_only:  # one reference block
+        print(_reference_only(args.gym_path, args.steps, args.alone_seed))
         return
     total = samples_per_update(args.env)
     for _, n, *_ in args.variants:  # refuse a bad variant before measuring anything
         if total % n:
             ap.error(f"--variants: {n} envs do not divide {args.env}'s {total} samples per update")
-    names, speeds, ratios = [], [], []  # speeds[r][i]: round r, row i
+    gym_path = None if args.gym_path is None else os.path.abspath(args.gym_path)
+    if gym_path is not None:  # fail before the rows if the reference cannot run
+        try:
+            reference_speed(gym_path, 1)
+        except RuntimeError as exc:
+            ap.error(f"--gym-path {args.gym_path}: {exc} (its message is above)")
+    names: list[str] = []
+    speeds, ratios, refs = [], [], []  # [r][i]: round r, row i
     lines = []  # --breakdown: one per PPO row and round
     for r in range(args.repeats):
-        alone = env_alone(args.env, args.steps)
-        rows = [("env alone (1 process, resets included)", alone)]
-        cores = os.cpu_count() or 1
-        if cores > 1:
-            rows.append((f"env alone x {cores} processes (summed)",
-                         env_alone_parallel(args.env, args.steps, cores)))
-        for vec_env, n, w, pin, in_main in args.variants:
-            name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
-                    + (" pinned" if pin else "") + (", 1st in main" if in_main else "")
-                    + f", n_steps {total // n}")
-            summary = ppo_training(args.env, args.steps, vec_env, n, total // n, w, pin,
-                                   in_main)
-            rows.append((name, float(summary["steps_per_s"])))
-            lines.append(f"round {r + 1}, {name}: {breakdown(summary, n)}")
+        rows, blocks = _round(args, total, gym_path, r, lines)
         names = [name for name, _ in rows]
         speeds.append([v for _, v in rows])
-        ratios.append([v / alone for _, v in rows])
+        ratios.append([v / rows[0][1] for _, v in rows])
+        if gym_path is not None:
+            refs.append(bracketed(blocks))
     print(f"{args.env}, {args.steps} env steps per row, {args.repeats} round(s)")
     if args.repeats == 1:
-        print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}")
-        for name, v, q in zip(names, speeds[0], ratios[0], strict=True):
-            print(f"{name:56s} {v:12.0f} {q:12.2f}")
+        ref_head = f" {'/ HalfCheetah':>14s}" if refs else ""
+        print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}{ref_head}")
+        for i, (name, v, q) in enumerate(zip(names, speeds[0], ratios[0], strict=True)):
+            ref_col = f" {v / refs[0][i]:14.2f}" if refs else ""
+            print(f"{name:56s} {v:12.0f} {q:12.2f}{ref_col}")
     else:
-        _print_rounds(names, speeds, ratios)
+        _print_rounds(names, speeds, ratios, refs)
+    if refs:
+        print(_verdicts(names, speeds, ratios, refs))
     if args.breakdown:
         print("\nwhere the wall time went:")
         print("\n".join(lines))
 
 
-def _print_rounds(names: list[str], speeds: list[list[float]],
-                  ratios: list[list[float]]) -> None:
+def _round(args: argparse.Namespace, total: int, gym_path: str | None, r: int,
+           lines: list[str]) -> tuple[list[tuple[str, float]], list[float]]:
+    """One round: (row name, env steps/s) for the env alone first, then every variant, and
+    the reference blocks around them (none without ``gym_path``); appends the PPO rows'
+    breakdowns to ``lines``."""
+    blocks = [] if gym_path is None else [reference_speed(gym_path, args.reference_steps)]
+    rows: list[tuple[str, float]] = []
+
+    def measured(name: str, value: float) -> None:
+        rows.append((name, value))
+        if gym_path is not None:
+            blocks.append(reference_speed(gym_path, args.reference_steps))
+
+    measured("env alone (1 process, resets included)", env_alone(args.env, args.steps))
+    cores = os.cpu_count() or 1
+    if cores > 1:
+        measured(f"env alone x {cores} processes (summed)",
+                 env_alone_parallel(args.env, args.steps, cores))
+    for vec_env, n, w, pin, in_main in args.variants:
+        name = (f"PPO, {vec_env} x {n}" + (f" in {w} workers" if w else "")
+                + (" pinned" if pin else "") + (", 1st in main" if in_main else "")
+                + f", n_steps {total // n}")
+        summary = ppo_training(args.env, args.steps, vec_env, n, total // n, w, pin, in_main)
+        measured(name, float(summary["steps_per_s"]))
+        lines.append(f"round {r + 1}, {name}: {breakdown(summary, n)}")
+    return rows, blocks
+
+
+def _median_range(x: np.ndarray, fmt: str) -> str:
+    return f"{np.median(x):{fmt}} ({x.min():{fmt}}-{x.max():{fmt}})"
+
+
+def _print_rounds(names: list[str], speeds: list[list[float]], ratios: list[list[float]],
+                  refs: list[list[float]]) -> None:
     """Each row's median and range over the rounds, then every round's figures."""
-    # the host's speed drifts between rounds: the ratio to the same round's env alone is the
-    # figure to compare; the range shows how far a row moves from round to round
+    # the host's speed drifts between rounds: the ratio to the same round's env alone (or to
+    # the reference around the row) is the figure to compare; the range shows how far a row
+    # moves from round to round
     v, q = np.array(speeds), np.array(ratios)
-    print(f"{'':56s} {'env steps/s: median (range)':>28s} {'/ env alone: median (range)':>28s}")
     width = max(56, *map(len, names))
+    ref_head = f" {'/ HalfCheetah: median (range)':>30s}" if refs else ""
+    print(f"{'':{width}s} {'env steps/s: median (range)':>28s} "
+          f"{'/ env alone: median (range)':>28s}{ref_head}")
     for i, name in enumerate(names):
-        print(f"{name:{width}s} {np.median(v[:, i]):10.0f} ({v[:, i].min():5.0f}-"
-              f"{v[:, i].max():5.0f}) {np.median(q[:, i]):14.2f} ({q[:, i].min():4.2f}-"
-              f"{q[:, i].max():4.2f})")
+        ref_col = f" {_median_range(v[:, i] / np.array(refs)[:, i], '.2f'):>30s}" if refs else ""
+        print(f"{name:{width}s} {_median_range(v[:, i], '.0f'):>28s} "
+              f"{_median_range(q[:, i], '.2f'):>28s}{ref_col}")
     # each round's figures, so that two rows can be compared round by round (paired)
     print("\nenv steps/s per round (rows in the order above):")
     for r, row in enumerate(speeds):
         print(f"round {r + 1}: " + " ".join(f"{x:6.0f}" for x in row))
+    if refs:
+        print("HalfCheetahBulletEnv steps/s around each row, per round:")
+        for r, row in enumerate(refs):
+            print(f"round {r + 1}: " + " ".join(f"{x:6.0f}" for x in row))
+
+
+def _verdicts(names: list[str], speeds: list[list[float]], ratios: list[list[float]],
+              refs: list[list[float]]) -> str:
+    """Issue 17's target for every PPO row, three ways, with the rounds that meet it."""
+    alone_ratio, ref_ratio = TARGET_STEPS / ENV_ALONE_STEPS, TARGET_STEPS / REFERENCE_STEPS
+    out = [f"\nthe target: PPO >= {TARGET_STEPS:,.0f} env steps/s, set where the env alone "
+           f"made ~{ENV_ALONE_STEPS:,.0f} and HalfCheetahBulletEnv ~{REFERENCE_STEPS:,.0f}: "
+           f">= {TARGET_STEPS:,.0f} absolute, >= {alone_ratio:.2f} x the env alone, >= "
+           f"{ref_ratio:.2f} x HalfCheetahBulletEnv (rounds meeting each)"]
+    v, q, h = np.array(speeds), np.array(ratios), np.array(speeds) / np.array(refs)
+    n = len(speeds)
+    for i, name in enumerate(names):
+        if not name.startswith("PPO"):
+            continue
+        out.append(f"{name}: absolute {int((v[:, i] >= TARGET_STEPS).sum())}/{n}, "
+                   f"env alone {int((q[:, i] >= alone_ratio).sum())}/{n} (min "
+                   f"{q[:, i].min():.2f}), HalfCheetah {int((h[:, i] >= ref_ratio).sum())}/{n} "
+                   f"(min {h[:, i].min():.2f})")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

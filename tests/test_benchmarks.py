@@ -153,3 +153,52 @@ def test_bench_training_refuses_a_variant_that_splits_an_update_unevenly(capsys)
     with pytest.raises(SystemExit):
         mod.main(["--steps", "64", "--repeats", "0"])
     assert "--repeats = 0 is invalid: must be >= 1" in capsys.readouterr().err
+
+
+def test_bench_training_brackets_each_row_by_the_reference_blocks_around_it():
+    mod = _load("bench_training")
+    assert mod.bracketed([100.0, 200.0, 400.0]) == [150.0, 300.0]
+    with pytest.raises(ValueError, match="at least 2"):
+        mod.bracketed([100.0])
+
+
+def test_bench_training_rates_every_row_against_the_reference(monkeypatch, capsys):
+    """With --gym-path, a reference block is timed before the first row and after every row
+    (here a stand-in returning 100, 200, ...): each row's figure is divided by the mean of the
+    blocks around it, and every PPO row gets the target's three verdicts."""
+    pytest.importorskip("stable_baselines3")
+    mod = _load("bench_training")
+    blocks = []
+
+    def fake_reference(gym_path, steps, seed=0):
+        if steps == 1:  # the check before the rows
+            return 1.0
+        blocks.append(100.0 * (len(blocks) + 1))
+        return blocks[-1]
+
+    monkeypatch.setattr(mod, "reference_speed", fake_reference)
+    mod.main(["--steps", "64", "--variants", "dummy:2", "--gym-path", "somewhere"])
+    out = capsys.readouterr().out
+    import os
+    rows = 3 if (os.cpu_count() or 1) > 1 else 2
+    assert len(blocks) == rows + 1
+    table = [ln for ln in out.splitlines()
+             if ln.startswith(("env alone", "PPO, dummy")) and "absolute" not in ln]
+    assert len(table) == rows and "/ HalfCheetah" in out
+    for i, ln in enumerate(table):  # steps/s, / env alone, / HalfCheetah
+        v, ratio = float(ln.split()[-3]), float(ln.split()[-1])
+        # both printed rounded: steps/s to 1 (0.5 / 150 at most), the ratio to 0.01
+        assert ratio == pytest.approx(v / (100.0 * i + 150.0), abs=0.009), ln
+    assert ">= 2,000 absolute, >= 0.80 x the env alone, >= 0.87 x HalfCheetahBulletEnv" in out
+    verdict = [ln for ln in out.splitlines() if ln.startswith("PPO, dummy x 2, n_steps 1024: ")]
+    assert len(verdict) == 1 and "absolute 0/1" in verdict[0] and "HalfCheetah" in verdict[0]
+
+
+def test_bench_training_reference_names_the_missing_legacy_gym(monkeypatch):
+    mod = _load("bench_training")
+    monkeypatch.setitem(sys.modules, "pybullet_envs", None)  # as where gym is not installed
+    monkeypatch.setitem(sys.modules, "pybullet_envs.gym_locomotion_envs", None)
+    with pytest.raises(SystemExit, match="(?s)gym==0.23.1.*--gym-path"):
+        mod.main(["--reference-only", "--steps", "10"])
+    with pytest.raises(SystemExit):
+        mod.main(["--reference-steps", "0", "--gym-path", "x"])
