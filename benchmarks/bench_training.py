@@ -233,7 +233,10 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--reference-steps", type=int, default=3000,
                     help="HalfCheetahBulletEnv steps per reference block (with --gym-path)")
     ap.add_argument("--alone-only", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--reference-only", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--reference-only", action="store_true",
+                    help="only time HalfCheetahBulletEnv for --steps steps (with --gym-path) "
+                         "and print its steps/s: the host's speed, e.g. before and after a "
+                         "training run")
     ap.add_argument("--alone-seed", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.repeats < 1:
