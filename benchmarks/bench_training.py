@@ -36,8 +36,8 @@ actions, normalising, the buffers), the updates (``train_summary.json``'s
 ``wall_time_breakdown_s``).
 
 The issue's target, >= 2,000 training env steps/s, was set where the env alone made ~2,500 and
-pybullet's own HalfCheetahBulletEnv ~2,300 (issue 4); this host's speed has moved by 40 %
-between days since. ``--gym-path DIR`` (a folder holding the legacy gym package, as for
+pybullet's own HalfCheetahBulletEnv ~2,300 (issue 4); on some days since, this host has run
+up to half as fast. ``--gym-path DIR`` (a folder holding the legacy gym package, as for
 ``benchmarks/bench_reference.py``) also times HalfCheetahBulletEnv, in a process of its own,
 for ``--reference-steps`` steps (random actions, resets untimed) before the first row and after
 every row; each row's reference is the mean of the blocks before and after it, and every row

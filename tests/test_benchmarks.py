@@ -164,7 +164,7 @@ def test_bench_training_brackets_each_row_by_the_reference_blocks_around_it():
 
 def test_bench_training_rates_every_row_against_the_reference(monkeypatch, capsys):
     """With --gym-path, a reference block is timed before the first row and after every row
-    (here a stand-in returning 100, 200, ...): each row's figure is divided by the mean of the
+    (here a stand-in returning 10, 20, ...): each row's figure is divided by the mean of the
     blocks around it, and every PPO row gets the target's three verdicts."""
     pytest.importorskip("stable_baselines3")
     mod = _load("bench_training")
@@ -173,7 +173,7 @@ def test_bench_training_rates_every_row_against_the_reference(monkeypatch, capsy
     def fake_reference(gym_path, steps, seed=0):
         if steps == 1:  # the check before the rows
             return 1.0
-        blocks.append(100.0 * (len(blocks) + 1))
+        blocks.append(10.0 * (len(blocks) + 1))  # low: any machine's PPO row is faster
         return blocks[-1]
 
     monkeypatch.setattr(mod, "reference_speed", fake_reference)
@@ -187,11 +187,16 @@ def test_bench_training_rates_every_row_against_the_reference(monkeypatch, capsy
     assert len(table) == rows and "/ HalfCheetah" in out
     for i, ln in enumerate(table):  # steps/s, / env alone, / HalfCheetah
         v, ratio = float(ln.split()[-3]), float(ln.split()[-1])
-        # both printed rounded: steps/s to 1 (0.5 / 150 at most), the ratio to 0.01
-        assert ratio == pytest.approx(v / (100.0 * i + 150.0), abs=0.009), ln
+        ref = 10.0 * i + 15.0  # the mean of blocks i and i + 1
+        # both printed rounded: steps/s to 1 (0.5 / ref in the ratio), the ratio to 0.01
+        assert ratio == pytest.approx(v / ref, abs=0.5 / ref + 0.005), ln
     assert ">= 2,000 absolute, >= 0.80 x the env alone, >= 0.87 x HalfCheetahBulletEnv" in out
     verdict = [ln for ln in out.splitlines() if ln.startswith("PPO, dummy x 2, n_steps 1024: ")]
-    assert len(verdict) == 1 and "absolute 0/1" in verdict[0] and "HalfCheetah" in verdict[0]
+    assert len(verdict) == 1, out
+    import re  # the absolute verdict depends on the machine's speed; the others on the stand-in
+    assert re.fullmatch(r"PPO, dummy x 2, n_steps 1024: absolute [01]/1, env alone [01]/1 "
+                        r"\(min \d+\.\d\d\), HalfCheetah 1/1 \(min \d+\.\d\d\)",
+                        verdict[0]), verdict[0]
 
 
 def test_bench_training_reference_names_the_missing_legacy_gym(monkeypatch):
