@@ -338,7 +338,8 @@ def _print_rounds(names: list[str], speeds: list[list[float]], ratios: list[list
     for r, row in enumerate(speeds):
         print(f"round {r + 1}: " + " ".join(f"{x:6.0f}" for x in row))
     if refs:
-        print("HalfCheetahBulletEnv steps/s around each row, per round:")
+        print("HalfCheetahBulletEnv steps/s around each row (the mean of the blocks before and "
+              "after it), per round:")
         for r, row in enumerate(refs):
             print(f"round {r + 1}: " + " ".join(f"{x:6.0f}" for x in row))
 
