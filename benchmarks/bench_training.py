@@ -36,8 +36,8 @@ actions, normalising, the buffers), the updates (``train_summary.json``'s
 ``wall_time_breakdown_s``).
 
 The issue's target, >= 2,000 training env steps/s, was set where the env alone made ~2,500 and
-pybullet's own HalfCheetahBulletEnv ~2,300 (issue 4); on some days since, this host has run
-up to half as fast. ``--gym-path DIR`` (a folder holding the legacy gym package, as for
+pybullet's own HalfCheetahBulletEnv ~2,300 (issue 4), and the host's speed has changed
+since. ``--gym-path DIR`` (a folder holding the legacy gym package, as for
 ``benchmarks/bench_reference.py``) also times HalfCheetahBulletEnv, in a process of its own,
 for ``--reference-steps`` steps (random actions, resets untimed) before the first row and after
 every row; each row's reference is the mean of the blocks before and after it, and every row
@@ -261,7 +261,7 @@ def main(argv: list[str] | None = None) -> None:
         except RuntimeError as exc:
             ap.error(f"--gym-path {args.gym_path}: {exc} (its message is above)")
     names: list[str] = []
-    speeds, ratios, refs = [], [], []  # [r][i]: round r, row i
+    speeds, ratios, refs, ref_ratios = [], [], [], []  # [r][i]: round r, row i
     lines = []  # --breakdown: one per PPO row and round
     for r in range(args.repeats):
         rows, blocks = _round(args, total, gym_path, r, lines)
@@ -270,17 +270,18 @@ def main(argv: list[str] | None = None) -> None:
         ratios.append([v / rows[0][1] for _, v in rows])
         if gym_path is not None:
             refs.append(bracketed(blocks))
+            ref_ratios.append([v / h for (_, v), h in zip(rows, refs[-1], strict=True)])
     print(f"{args.env}, {args.steps} env steps per row, {args.repeats} round(s)")
     if args.repeats == 1:
         ref_head = f" {'/ HalfCheetah':>14s}" if refs else ""
         print(f"{'':56s} {'env steps/s':>12s} {'/ env alone':>12s}{ref_head}")
         for i, (name, v, q) in enumerate(zip(names, speeds[0], ratios[0], strict=True)):
-            ref_col = f" {v / refs[0][i]:14.2f}" if refs else ""
+            ref_col = f" {ref_ratios[0][i]:14.2f}" if refs else ""
             print(f"{name:56s} {v:12.0f} {q:12.2f}{ref_col}")
     else:
-        _print_rounds(names, speeds, ratios, refs)
+        _print_rounds(names, speeds, ratios, refs, ref_ratios)
     if refs:
-        print(_verdicts(names, speeds, ratios, refs))
+        print(_verdicts(names, speeds, ratios, ref_ratios))
     if args.breakdown:
         print("\nwhere the wall time went:")
         print("\n".join(lines))
@@ -319,7 +320,7 @@ def _median_range(x: np.ndarray, fmt: str) -> str:
 
 
 def _print_rounds(names: list[str], speeds: list[list[float]], ratios: list[list[float]],
-                  refs: list[list[float]]) -> None:
+                  refs: list[list[float]], ref_ratios: list[list[float]]) -> None:
     """Each row's median and range over the rounds, then every round's figures."""
     # the host's speed drifts between rounds: the ratio to the same round's env alone (or to
     # the reference around the row) is the figure to compare; the range shows how far a row
@@ -330,7 +331,7 @@ def _print_rounds(names: list[str], speeds: list[list[float]], ratios: list[list
     print(f"{'':{width}s} {'env steps/s: median (range)':>28s} "
           f"{'/ env alone: median (range)':>28s}{ref_head}")
     for i, name in enumerate(names):
-        ref_col = f" {_median_range(v[:, i] / np.array(refs)[:, i], '.2f'):>30s}" if refs else ""
+        ref_col = f" {_median_range(np.array(ref_ratios)[:, i], '.2f'):>30s}" if refs else ""
         print(f"{name:{width}s} {_median_range(v[:, i], '.0f'):>28s} "
               f"{_median_range(q[:, i], '.2f'):>28s}{ref_col}")
     # each round's figures, so that two rows can be compared round by round (paired)
@@ -345,14 +346,14 @@ def _print_rounds(names: list[str], speeds: list[list[float]], ratios: list[list
 
 
 def _verdicts(names: list[str], speeds: list[list[float]], ratios: list[list[float]],
-              refs: list[list[float]]) -> str:
+              ref_ratios: list[list[float]]) -> str:
     """Issue 17's target for every PPO row, three ways, with the rounds that meet it."""
     alone_ratio, ref_ratio = TARGET_STEPS / ENV_ALONE_STEPS, TARGET_STEPS / REFERENCE_STEPS
     out = [f"\nthe target: PPO >= {TARGET_STEPS:,.0f} env steps/s, set where the env alone "
            f"made ~{ENV_ALONE_STEPS:,.0f} and HalfCheetahBulletEnv ~{REFERENCE_STEPS:,.0f}: "
            f">= {TARGET_STEPS:,.0f} absolute, >= {alone_ratio:.2f} x the env alone, >= "
            f"{ref_ratio:.2f} x HalfCheetahBulletEnv (rounds meeting each)"]
-    v, q, h = np.array(speeds), np.array(ratios), np.array(speeds) / np.array(refs)
+    v, q, h = np.array(speeds), np.array(ratios), np.array(ref_ratios)
     n = len(speeds)
     for i, name in enumerate(names):
         if not name.startswith("PPO"):
